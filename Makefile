@@ -1,0 +1,55 @@
+# pointlift — `make demo` and `make test` do all the set-up they need (idempotent).
+SHELL := /bin/bash
+PY    := .venv/bin/python
+PIP   := .venv/bin/pip
+APT_PKGS := libegl1 libgl1-mesa-dri libegl-mesa0 libgbm1 chromium chromium-driver
+export ANNY_CACHE_DIR ?= $(CURDIR)/.cache/anny
+export PYTHONDONTWRITEBYTECODE := 1
+
+.PHONY: setup setup-system setup-py setup-web demo test test-py test-web bench clean help
+
+help:  ## list targets
+	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed 's/:.*## /\t/'
+
+setup: setup-system setup-py setup-web  ## install everything `demo` and `test` need
+
+# Debian packages for headless EGL and the browser tests (apt only as root)
+setup-system: .cache/system.stamp
+.cache/system.stamp:
+	@mkdir -p .cache
+	@missing=$$(for p in $(APT_PKGS); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
+	if [ -n "$$missing" ]; then \
+	  if [ "$$(id -u)" = 0 ]; then apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q $$missing; \
+	  else echo "please install (as root): apt-get install $$missing" >&2; exit 1; fi; \
+	fi
+	@touch $@
+
+setup-py: .venv/.stamp
+.venv/.stamp: requirements.lock pyproject.toml
+	@test -x $(PY) || python3 -m venv .venv
+	$(PIP) install -q --disable-pip-version-check -r requirements.lock
+	$(PIP) install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
+	@touch $@
+
+setup-web: web/node_modules/.stamp
+web/node_modules/.stamp: web/package.json web/package-lock.json
+	cd web && npm ci --no-audit --no-fund --loglevel=error
+	cd web && npm run build --silent
+	@touch $@
+
+demo: setup  ## build a person from PyPI anny and open the viewer on it
+	$(PY) -m pointlift.demo
+
+test: setup test-py test-web  ## every suite (Python, web units, browser e2e)
+
+test-py:
+	$(PY) -m pytest -q
+
+test-web:
+	cd web && npm test --silent
+
+bench: setup  ## run every benchmark in bench/, write bench/results/
+	$(PY) bench/run.py
+
+clean:
+	rm -rf .venv web/node_modules web/dist .cache

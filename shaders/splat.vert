@@ -1,0 +1,65 @@
+// Adaptive splat: one instanced quad per point (contract 1, see SplatParams).
+// The #version / precision header is prepended by the loader (Python: GLSL 330
+// core, web: GLSL ES 3.00); this body is identical for both.
+// Uniform names follow three.js, which sets them per eye in WebXR.
+uniform mat4 modelMatrix;
+uniform mat4 viewMatrix;
+uniform mat4 projectionMatrix;
+uniform vec3 cameraPosition;
+
+uniform int u_law;      // 0: inverse (size = u_lam / dist), 1: poly
+uniform float u_lam;
+uniform vec2 u_clamp;   // poly: (a, b) clamp of the distance
+uniform vec3 u_poly;    // poly: (c, d, e), size = c + d x + e x^2
+uniform float u_scale;  // global size multiplier
+uniform int u_orient;   // 0: face the normal (back faces culled), 1: face the camera
+
+// Per vertex: the quad corner in [-1, 1]^2 (named `position` because three.js
+// draws as many vertices as its position attribute holds). Per instance: the point.
+in vec3 position;
+in vec3 center;
+in vec3 color;
+in vec3 normal;         // (0, 0, 0) when the cloud has no normals
+
+out vec3 v_color;
+out vec3 v_normal;      // world space, zero when camera-facing
+out vec3 v_world;
+out vec2 v_corner;
+
+float splatSize(float dist) {
+  if (u_law == 0) return u_lam / max(dist, 1e-6);
+  float x = clamp(dist, u_clamp.x, u_clamp.y);
+  return u_poly.x + u_poly.y * x + u_poly.z * x * x;
+}
+
+void main() {
+  vec3 c = (modelMatrix * vec4(center, 1.0)).xyz;
+  vec3 n = mat3(modelMatrix) * normal;
+  vec3 toEye = cameraPosition - c;
+  float dist = length(toEye);
+  float half_size = 0.5 * u_scale * splatSize(dist);
+
+  vec3 right;
+  vec3 up;
+  if (u_orient == 0 && dot(n, n) > 1e-12) {
+    n = normalize(n);
+    if (dot(n, toEye) <= 0.0) {          // back face: a degenerate quad outside the clip volume
+      gl_Position = vec4(2.0, 2.0, 2.0, 1.0);
+      v_color = color; v_normal = n; v_world = c; v_corner = position.xy;
+      return;
+    }
+    vec3 ref = abs(n.y) < 0.99 ? vec3(0.0, 1.0, 0.0) : vec3(1.0, 0.0, 0.0);
+    right = normalize(cross(ref, n));
+    up = cross(n, right);
+  } else {                               // billboard aligned with the screen
+    n = vec3(0.0);
+    right = vec3(viewMatrix[0][0], viewMatrix[1][0], viewMatrix[2][0]);
+    up = vec3(viewMatrix[0][1], viewMatrix[1][1], viewMatrix[2][1]);
+  }
+  vec3 world = c + half_size * (position.x * right + position.y * up);
+  gl_Position = projectionMatrix * viewMatrix * vec4(world, 1.0);
+  v_color = color;
+  v_normal = n;
+  v_world = world;
+  v_corner = position.xy;
+}

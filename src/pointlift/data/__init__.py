@@ -1,0 +1,1 @@
+"""Cameras (the one convention), pair generation, manifest, torch Dataset."""

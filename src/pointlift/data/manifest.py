@@ -1,0 +1,86 @@
+"""Dataset manifest (contract 3): the one definition of ``manifest.json``.
+
+A dataset is a folder::
+
+    manifest.json
+    input/<id>.png    sparse splat render (RGB, 8-bit)
+    target/<id>.png   dense render of the full mesh / cloud, same camera
+    mask/<id>.png     8-bit coverage of the target (255 = person)
+
+Paths in the manifest are relative to the folder. ``extrinsics`` is the 4x4
+world->camera matrix and ``intrinsics`` the 3x3 pixel K of
+``pointlift.data.cameras`` (row-major nested lists).
+"""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from ..errors import fail
+
+FORMAT_VERSION = 1
+
+
+@dataclass
+class SubjectRecord:
+    name: str          # unique within the dataset
+    source: str        # the file or folder it was loaded from (as given)
+    kind: str          # mesh | cloud | skinned | sequence
+    licence: str       # licence text or SPDX id, "unknown" when not stated
+    time: float | None = None   # animation time (s) or frame index of a sequence, when posed
+
+
+@dataclass
+class ViewRecord:
+    id: str            # file stem of input/target/mask
+    subject: str       # SubjectRecord.name
+    depth: float       # m
+    azimuth: float     # deg
+    elevation: float   # deg
+    intrinsics: list   # 3x3
+    extrinsics: list   # 4x4 world->camera
+    input: str         # relative path
+    target: str
+    mask: str
+
+
+@dataclass
+class Manifest:
+    splat: dict                        # SplatParams.to_dict()
+    size: list                         # [width, height]
+    fov_y_deg: float
+    input_points: dict                 # {"fraction": f} or {"points": n}
+    seed: int
+    subjects: list[SubjectRecord] = field(default_factory=list)
+    views: list[ViewRecord] = field(default_factory=list)
+    format_version: int = FORMAT_VERSION
+    generator: str = "pointlift"
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def save(self, folder) -> None:
+        """Write ``folder/manifest.json`` atomically (write to a temp file, then rename)."""
+        path = Path(folder) / "manifest.json"
+        tmp = path.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(self.to_dict(), indent=1, sort_keys=True) + "\n")
+        os.replace(tmp, path)
+
+    @classmethod
+    def load(cls, folder) -> "Manifest":
+        path = Path(folder)
+        if path.is_dir():
+            path = path / "manifest.json"
+        if not path.exists():
+            raise fail(path, "no manifest.json (not a pointlift dataset)")
+        try:
+            data = json.loads(path.read_text())
+            if data.get("format_version") != FORMAT_VERSION:
+                raise ValueError(f"format_version {data.get('format_version')!r}, expected {FORMAT_VERSION}")
+            data["subjects"] = [SubjectRecord(**s) for s in data.get("subjects", [])]
+            data["views"] = [ViewRecord(**v) for v in data.get("views", [])]
+            return cls(**data)
+        except (ValueError, TypeError, KeyError) as exc:
+            raise fail(path, f"not a valid manifest ({exc})") from None

@@ -1,0 +1,16 @@
+"""The one error type users see.
+
+Anything that is the user's fault (a missing file, a PLY that lies about its
+vertex count, a bad argument) raises ``PointliftError``; the CLI prints its
+message as a single line and exits with status 2. Messages name the file and
+the problem: ``person.ply: truncated binary body (expected 1200 bytes, got 800)``.
+"""
+
+
+class PointliftError(Exception):
+    """A user-facing error: one line, naming the file and the problem."""
+
+
+def fail(path, problem: str) -> "PointliftError":
+    """Build a PointliftError of the form ``PATH: problem``."""
+    return PointliftError(f"{path}: {problem}")

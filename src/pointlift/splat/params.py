@@ -1,0 +1,134 @@
+"""SplatParams: the one definition of how a point becomes a splat.
+
+Every point is drawn as a square (or disk) of world-space edge length ``size``
+metres, centred on the point, facing its normal (facing the camera when the
+cloud has no normals). ``size`` follows a *size law* of ``dist``, the Euclidean
+camera-to-point distance in metres (not view depth: the size must not change
+when a VR user turns their head):
+
+- ``inverse`` (paper eq. 1):        size = lam / dist
+- ``poly``    (paper eqs. 2-3):     dist' = clamp(dist, a, b);
+                                    size  = c + d*dist' + e*dist'**2
+
+The same JSON is read by Python (training pairs) and by the web viewer, and
+the same GLSL (``shaders/splat.vert``) evaluates it; ``splat_size`` below is
+the reference the shader is tested against. Defaults close holes for a
+100 k-point body (a 10 % cloud of a 1 M scan) at 1-6 m at 50 deg vertical FOV.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+
+from ..errors import fail
+
+LAWS = ("inverse", "poly")
+SHAPES = ("square", "disk")
+
+
+@dataclass
+class SplatParams:
+    """How points are splatted; serialised as JSON (contract 1)."""
+
+    law: str = "poly"
+    """Size law: ``inverse`` (size = lam/dist) or ``poly`` (clamped quadratic)."""
+    lam: float = 0.012
+    """``inverse`` law numerator (metres x metres)."""
+    a: float = 0.5
+    """``poly``: lower clamp of the distance (m)."""
+    b: float = 8.0
+    """``poly``: upper clamp of the distance (m)."""
+    c: float = 0.006
+    """``poly``: constant term (m)."""
+    d: float = 0.0025
+    """``poly``: linear term (m per m)."""
+    e: float = 0.0
+    """``poly``: quadratic term (m per m^2)."""
+    scale: float = 1.0
+    """Global multiplier on the size (the viewer's live point-size control)."""
+    shape: str = "square"
+    """``square`` or ``disk`` (disk discards fragments outside the circle)."""
+    orient: str = "normal"
+    """``normal``: face the point normal, back faces culled; ``camera``: billboard."""
+    lighting: bool = False
+    """Blinn-Phong with a directional light (off: colours as stored)."""
+    light_dir: list = field(default_factory=lambda: [0.3, 0.8, 0.5])
+    """Direction *towards* the light, world space (normalised in the shader)."""
+    ambient: float = 0.35
+    """Ambient term of the Blinn-Phong model."""
+    specular: float = 0.15
+    """Specular strength of the Blinn-Phong model."""
+    shininess: float = 32.0
+    """Blinn-Phong exponent."""
+    background: list = field(default_factory=lambda: [1.0, 1.0, 1.0])
+    """RGB in [0, 1] behind the person, in training pairs and in the network's input."""
+
+    def __post_init__(self) -> None:
+        if self.law not in LAWS:
+            raise ValueError(f"unknown size law {self.law!r} (expected one of {LAWS})")
+        if self.shape not in SHAPES:
+            raise ValueError(f"unknown splat shape {self.shape!r} (expected one of {SHAPES})")
+        if self.orient not in ("normal", "camera"):
+            raise ValueError(f"unknown orient {self.orient!r} (expected normal or camera)")
+        if self.law == "poly" and not (0 < self.a <= self.b):
+            raise ValueError(f"poly law needs 0 < a <= b, got a={self.a}, b={self.b}")
+
+    # --- the law -----------------------------------------------------------
+    def size(self, dist):
+        """World-space splat edge length (m) at camera distance ``dist`` (m)."""
+        return splat_size(self, dist)
+
+    # --- JSON ----------------------------------------------------------------
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), sort_keys=True)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "SplatParams":
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"unknown SplatParams field(s): {', '.join(unknown)}")
+        return cls(**data)
+
+    @classmethod
+    def load(cls, path) -> "SplatParams":
+        """Read SplatParams from a JSON file, or from an ONNX model's metadata."""
+        path = Path(path)
+        if not path.exists():
+            raise fail(path, "file not found")
+        try:
+            if path.suffix == ".onnx":
+                from ..model_meta import read_metadata
+
+                return cls.from_dict(read_metadata(path)["splat"])
+            return cls.from_dict(json.loads(path.read_text()))
+        except (ValueError, KeyError, TypeError) as exc:
+            raise fail(path, f"not valid SplatParams ({exc})") from None
+
+    def save(self, path) -> None:
+        Path(path).write_text(json.dumps(self.to_dict(), indent=2, sort_keys=True) + "\n")
+
+
+def splat_size(p: SplatParams, dist):
+    """Reference implementation of the size law (numpy arrays or floats)."""
+    import numpy as np
+
+    dist = np.asarray(dist, dtype=np.float64)
+    if p.law == "inverse":
+        size = p.lam / np.maximum(dist, 1e-6)
+    else:
+        x = np.clip(dist, p.a, p.b)
+        size = p.c + p.d * x + p.e * x * x
+    size = size * p.scale
+    return float(size) if size.ndim == 0 else size
+
+
+def pixel_footprint(size_m: float, dist: float, height_px: int, fov_y_deg: float) -> float:
+    """Approximate on-screen edge length (px) of a camera-facing splat."""
+    focal = 0.5 * height_px / math.tan(math.radians(fov_y_deg) / 2)
+    return size_m * focal / dist
