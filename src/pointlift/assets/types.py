@@ -64,6 +64,10 @@ class SkinBinding:
 
     joints: np.ndarray                    # (N, 4) uint16 joint indices
     weights: np.ndarray                   # (N, 4) float32, rows sum to 1
+    # Where the vertices / points sit in the skin's bind space (before any pose and
+    # before up-axis/unit normalisation): what linear blend skinning transforms.
+    rest_positions: np.ndarray | None = None  # (N, 3) float32
+    rest_normals: np.ndarray | None = None    # (N, 3) float32
 
 
 def center_of(positions: np.ndarray) -> np.ndarray:

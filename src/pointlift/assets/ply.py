@@ -1,0 +1,377 @@
+"""PLY point clouds and meshes: read (ascii, binary little/big endian) and write.
+
+Reading keeps ``x y z``, optional ``nx ny nz`` and colours (``red green blue`` or
+``diffuse_red ...``; uchar/ushort are scaled to [0, 1], float taken as is); every
+other property is ignored. A ``face`` element with a ``vertex_indices`` (or
+``vertex_index``) list turns the file into a Mesh. Binary bodies are parsed
+with numpy structured dtypes, so a million points load in a fraction of a second.
+
+Every problem with the file is a PointliftError naming the file.
+"""
+from __future__ import annotations
+
+import io
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import fail
+from .types import Mesh, MeshPart, PointCloud
+
+ENCODINGS = ("ascii", "binary_little_endian", "binary_big_endian")
+
+# PLY type names (both spellings) -> numpy type characters
+_TYPES = {
+    "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",
+    "short": "i2", "int16": "i2", "ushort": "u2", "uint16": "u2",
+    "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
+    "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
+}
+_COLOR_NAMES = (("red", "green", "blue"), ("diffuse_red", "diffuse_green", "diffuse_blue"),
+                ("r", "g", "b"))
+_FACE_LISTS = ("vertex_indices", "vertex_index")
+
+
+@dataclass
+class _Property:
+    name: str
+    dtype: str                      # numpy type char of a scalar, or of the list items
+    count_dtype: str | None = None  # set for list properties
+
+
+@dataclass
+class _Element:
+    name: str
+    count: int
+    props: list[_Property]
+
+    @property
+    def is_scalar(self) -> bool:
+        return all(p.count_dtype is None for p in self.props)
+
+
+def _parse_header(path, data: bytes) -> tuple[str, list[_Element], int]:
+    if not data.startswith(b"ply"):
+        raise fail(path, f"not a PLY file (starts with {data[:16]!r})")
+    end = data.find(b"end_header")
+    if end < 0:
+        raise fail(path, "PLY header has no end_header line")
+    body_start = data.find(b"\n", end)
+    if body_start < 0:
+        raise fail(path, "PLY header is not terminated by a newline")
+    body_start += 1
+    try:
+        header = data[:end].decode("ascii")
+    except UnicodeDecodeError:
+        raise fail(path, "PLY header is not ASCII text") from None
+    encoding, elements = None, []
+    for lineno, line in enumerate(header.splitlines()[1:], 2):
+        words = line.split()
+        if not words or words[0] in ("comment", "obj_info"):
+            continue
+        try:
+            if words[0] == "format":
+                encoding = words[1]
+                if encoding not in ENCODINGS:
+                    raise fail(path, f"unknown PLY format {encoding!r}")
+            elif words[0] == "element":
+                count = int(words[2])
+                if count < 0:
+                    raise ValueError
+                elements.append(_Element(words[1], count, []))
+            elif words[0] == "property":
+                if not elements:
+                    raise ValueError
+                if words[1] == "list":
+                    elements[-1].props.append(_Property(words[4], _TYPES[words[3]], _TYPES[words[2]]))
+                else:
+                    elements[-1].props.append(_Property(words[2], _TYPES[words[1]]))
+            else:
+                raise ValueError
+        except (ValueError, IndexError, KeyError):
+            raise fail(path, f"bad PLY header line {lineno}: {line.strip()!r}") from None
+    if encoding is None:
+        raise fail(path, "PLY header has no format line")
+    return encoding, elements, body_start
+
+
+def _scalar_dtype(el: _Element, order: str) -> np.dtype:
+    return np.dtype([(p.name, order + p.dtype) for p in el.props])
+
+
+def _read_binary(path, el: _Element, body: memoryview, pos: int, order: str):
+    """One element from a binary body -> (dict name -> array, new position)."""
+    if el.is_scalar:
+        dt = _scalar_dtype(el, order)
+        need = dt.itemsize * el.count
+        if pos + need > len(body):
+            raise fail(path, f"truncated binary body: element '{el.name}' needs {need} bytes "
+                             f"for {el.count} items, {max(len(body) - pos, 0)} left")
+        arr = np.frombuffer(body, dt, el.count, pos)
+        return {p.name: arr[p.name] for p in el.props}, pos + need
+    if el.count == 0:
+        return {p.name: np.zeros((0, 0), np.int64) for p in el.props}, pos
+    # list properties: fast path when every item has the same list lengths (all triangles)
+    fields, off, lengths = [], pos, []
+    for p in el.props:
+        if p.count_dtype is None:
+            fields.append((p.name, order + p.dtype))
+            off += np.dtype(p.dtype).itemsize
+            continue
+        csize = np.dtype(p.count_dtype).itemsize
+        if off + csize > len(body):
+            raise fail(path, f"truncated binary body in element '{el.name}'")
+        k = int(np.frombuffer(body, order + p.count_dtype, 1, off)[0])
+        lengths.append(k)
+        fields += [(p.name + "#n", order + p.count_dtype), (p.name, order + p.dtype, (k,))]
+        off += csize + k * np.dtype(p.dtype).itemsize
+    dt = np.dtype(fields)
+    need = dt.itemsize * el.count
+    if pos + need <= len(body):
+        arr = np.frombuffer(body, dt, el.count, pos)
+        uniform = all(np.all(arr[p.name + "#n"] == k)
+                      for p, k in zip([q for q in el.props if q.count_dtype], lengths))
+        if uniform:
+            return {p.name: arr[p.name] for p in el.props}, pos + need
+    # general case (mixed polygon sizes): item by item
+    out = {p.name: [] for p in el.props}
+    for _ in range(el.count):
+        for p in el.props:
+            if p.count_dtype is None:
+                size = np.dtype(p.dtype).itemsize
+                if pos + size > len(body):
+                    raise fail(path, f"truncated binary body in element '{el.name}'")
+                out[p.name].append(np.frombuffer(body, order + p.dtype, 1, pos)[0])
+                pos += size
+            else:
+                csize = np.dtype(p.count_dtype).itemsize
+                if pos + csize > len(body):
+                    raise fail(path, f"truncated binary body in element '{el.name}'")
+                k = int(np.frombuffer(body, order + p.count_dtype, 1, pos)[0])
+                pos += csize
+                size = k * np.dtype(p.dtype).itemsize
+                if pos + size > len(body):
+                    raise fail(path, f"truncated binary body in element '{el.name}'")
+                out[p.name].append(np.frombuffer(body, order + p.dtype, k, pos))
+                pos += size
+    return out, pos
+
+
+def _read_ascii(path, el: _Element, lines: list[bytes], start: int):
+    """One element from an ascii body -> (dict name -> array, next line index)."""
+    rows = lines[start:start + el.count]
+    if len(rows) < el.count:
+        raise fail(path, f"header says {el.count} {el.name} items, body has only {len(rows)} lines")
+    if el.is_scalar:
+        n = len(el.props)
+        try:
+            values = np.array(b" ".join(rows).split(), dtype=np.float64)
+        except ValueError:
+            raise fail(path, f"non-numeric value in {el.name} data") from None
+        if values.size != n * el.count:
+            raise fail(path, f"{el.name} lines are short or long: expected {n} values on each of "
+                             f"{el.count} lines, got {values.size} values in all")
+        values = values.reshape(el.count, n)
+        return {p.name: values[:, i] for i, p in enumerate(el.props)}, start + el.count
+    out = {p.name: [] for p in el.props}
+    for lineno, row in enumerate(rows, start):
+        words = row.split()
+        try:
+            i = 0
+            for p in el.props:
+                if p.count_dtype is None:
+                    out[p.name].append(float(words[i]))
+                    i += 1
+                else:
+                    k = int(words[i])
+                    out[p.name].append(np.array(words[i + 1:i + 1 + k], dtype=np.float64))
+                    if len(out[p.name][-1]) != k:
+                        raise IndexError
+                    i += 1 + k
+        except (ValueError, IndexError):
+            raise fail(path, f"bad or short {el.name} line {lineno - start + 1} in the body") from None
+    return out, start + el.count
+
+
+def _colors_of(props: dict, el: _Element) -> np.ndarray | None:
+    types = {p.name: p.dtype for p in el.props}
+    for names in _COLOR_NAMES:
+        if all(n in props for n in names):
+            rgb = np.stack([np.asarray(props[n], np.float64) for n in names], 1)
+            t = types[names[0]]
+            if t == "u1":
+                rgb = rgb / 255.0
+            elif t == "u2":
+                rgb = rgb / 65535.0
+            return rgb.astype(np.float32)
+    return None
+
+
+def _faces_to_triangles(path, lists, nverts: int) -> np.ndarray:
+    if isinstance(lists, np.ndarray) and lists.ndim == 2:
+        polys = [lists.astype(np.int64)]
+    else:
+        polys = [np.asarray(p, np.int64) for p in lists]
+    tris = []
+    if len(polys) == 1 and polys[0].ndim == 2:
+        arr = polys[0]
+        if arr.shape[1] < 3:
+            raise fail(path, "faces with fewer than 3 vertices")
+        for j in range(1, arr.shape[1] - 1):  # fan triangulation
+            tris.append(np.stack([arr[:, 0], arr[:, j], arr[:, j + 1]], 1))
+    else:
+        for poly in polys:
+            if len(poly) < 3:
+                raise fail(path, "a face with fewer than 3 vertices")
+            for j in range(1, len(poly) - 1):
+                tris.append(poly[[0, j, j + 1]][None])
+    faces = np.concatenate(tris) if tris else np.zeros((0, 3), np.int64)
+    if faces.size and (faces.min() < 0 or faces.max() >= nverts):
+        raise fail(path, f"face index out of range (0..{nverts - 1}): {faces.min()}..{faces.max()}")
+    return faces.astype(np.int32)
+
+
+def vertices_have(n: int) -> str:
+    return "1 vertex has" if n == 1 else f"{n} vertices have"
+
+
+def read_ply(path) -> PointCloud | Mesh:
+    """Read a PLY file: a PointCloud, or a Mesh (one part, vertex colours) when it has faces."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise fail(path, "file not found") from None
+    except OSError as exc:
+        raise fail(path, f"cannot read ({exc.strerror})") from None
+    encoding, elements, body_start = _parse_header(path, data)
+    names = [e.name for e in elements]
+    if "vertex" not in names:
+        raise fail(path, "PLY has no vertex element")
+    vertex_el = elements[names.index("vertex")]
+    if not {"x", "y", "z"} <= {p.name for p in vertex_el.props}:
+        raise fail(path, "PLY vertex element lacks x, y, z properties")
+    wanted = {"vertex", "face"}
+    parsed: dict[str, dict] = {}
+    if encoding == "ascii":
+        lines = [ln for ln in data[body_start:].splitlines() if ln.strip()]
+        pos = 0
+        for el in elements:
+            if not (wanted & set(names[names.index(el.name):])):
+                break  # nothing we need comes after this element
+            parsed[el.name], pos = _read_ascii(path, el, lines, pos)
+    else:
+        order = "<" if encoding == "binary_little_endian" else ">"
+        body, pos = memoryview(data)[body_start:], 0
+        for el in elements:
+            if not (wanted & set(names[names.index(el.name):])):
+                break
+            parsed[el.name], pos = _read_binary(path, el, body, pos, order)
+
+    v = parsed["vertex"]
+    positions = np.stack([np.asarray(v[k], np.float64) for k in "xyz"], 1)
+    if not np.all(np.isfinite(positions)):
+        bad = int((~np.isfinite(positions).all(1)).sum())
+        raise fail(path, f"{vertices_have(bad)} NaN or Inf coordinates")
+    positions = positions.astype(np.float32)
+    normals = None
+    if all(k in v for k in ("nx", "ny", "nz")):
+        normals = np.stack([np.asarray(v[k], np.float32) for k in ("nx", "ny", "nz")], 1)
+        if not np.all(np.isfinite(normals)):
+            raise fail(path, "normals contain NaN or Inf")
+    colors = _colors_of(v, vertex_el)
+
+    face_el = next((e for e in elements if e.name == "face"), None)
+    list_name = None
+    if face_el is not None:
+        list_name = next((p.name for p in face_el.props if p.name in _FACE_LISTS), None)
+    if face_el is not None and list_name is not None and face_el.count > 0:
+        faces = _faces_to_triangles(path, parsed["face"][list_name], len(positions))
+        if len(positions) == 0:
+            raise fail(path, "mesh has no vertices")
+        part = MeshPart(positions=positions, faces=faces, normals=normals, colors=colors,
+                        name=path.stem)
+        return Mesh([part], name=path.stem)
+    if len(positions) == 0:
+        raise fail(path, "PLY has no vertices")
+    if colors is None:
+        colors = np.full((len(positions), 3), 0.5, np.float32)  # grey when uncoloured
+    return PointCloud(positions=positions, colors=colors, normals=normals)
+
+
+def _ascii_body(columns: list[tuple[np.ndarray, str]]) -> bytes:
+    """Rows of text; floats with 9 significant digits so float32 round-trips exactly."""
+    table = np.concatenate([np.asarray(a, np.float64).reshape(len(a), -1) for a, _ in columns], 1)
+    fmt = [("%.9g" if kind == "f" else "%d") for a, kind in columns
+           for _ in range(np.asarray(a).reshape(len(a), -1).shape[1])]
+    if len(table) == 0:
+        return b""
+    buf = io.StringIO()
+    np.savetxt(buf, table, fmt=fmt, delimiter=" ")
+    return buf.getvalue().encode("ascii")
+
+
+def write_ply(cloud: PointCloud, path, encoding: str = "binary_little_endian",
+              color_type: str = "uchar") -> Path:
+    """Write a PointCloud (positions, normals when present, colours) as PLY, atomically.
+
+    ``color_type`` is "uchar" (0..255, rounded) or "float" (exact float32 values).
+    """
+    if encoding not in ENCODINGS:
+        raise ValueError(f"encoding must be one of {ENCODINGS}, not {encoding!r}")
+    if color_type not in ("uchar", "float"):
+        raise ValueError(f"color_type must be 'uchar' or 'float', not {color_type!r}")
+    path = Path(path)
+    pos = np.ascontiguousarray(cloud.positions, np.float32).reshape(-1, 3)
+    n = len(pos)
+    cols = np.asarray(cloud.colors, np.float32).reshape(-1, 3)
+    if len(cols) != n:
+        raise ValueError(f"{n} positions but {len(cols)} colours")
+    fields = [("x", "f4"), ("y", "f4"), ("z", "f4")]
+    if cloud.normals is not None:
+        fields += [("nx", "f4"), ("ny", "f4"), ("nz", "f4")]
+    ctype = "u1" if color_type == "uchar" else "f4"
+    fields += [("red", ctype), ("green", ctype), ("blue", ctype)]
+    if color_type == "uchar":
+        cvals = np.clip(np.rint(cols * 255.0), 0, 255).astype(np.uint8)
+    else:
+        cvals = cols
+    header = ["ply", f"format {encoding} 1.0", "comment written by pointlift", f"element vertex {n}"]
+    plyname = {"f4": "float", "u1": "uchar"}
+    header += [f"property {plyname[t]} {name}" for name, t in fields]
+    header += ["end_header", ""]
+    head = "\n".join(header).encode("ascii")
+    if encoding == "ascii":
+        columns = [(pos, "f")]
+        if cloud.normals is not None:
+            columns.append((np.asarray(cloud.normals, np.float32), "f"))
+        columns.append((cvals, "i" if color_type == "uchar" else "f"))
+        body = _ascii_body(columns)
+    else:
+        order = "<" if encoding == "binary_little_endian" else ">"
+        arr = np.empty(n, np.dtype([(name, order + t) for name, t in fields]))
+        arr["x"], arr["y"], arr["z"] = pos.T
+        if cloud.normals is not None:
+            nrm = np.asarray(cloud.normals, np.float32)
+            arr["nx"], arr["ny"], arr["nz"] = nrm.T
+        arr["red"], arr["green"], arr["blue"] = cvals.T
+        body = arr.tobytes()
+    atomic_write_bytes(path, head + body)
+    return path
+
+
+def atomic_write_bytes(path, data: bytes) -> None:
+    """Write to a temporary file next to ``path`` then rename: never half a file."""
+    path = Path(path)
+    if path.parent and not path.parent.exists():
+        raise fail(path.parent, "output folder does not exist")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise fail(path, f"cannot write ({exc.strerror})") from None

@@ -1,0 +1,218 @@
+"""Surface sampling of meshes and random subsampling of clouds (seeded).
+
+``sample_surface`` draws triangles with probability proportional to their area
+(over all parts), a uniform barycentric point inside each, and gives it:
+- colour: bilinear texture lookup at the interpolated UV (texels wrap, texel
+  centres at half-integers) x the part's base colour (x vertex colours);
+  vertex colours or the base colour when there is no texture;
+- alpha test: samples on alpha-tested parts (hair, brows, lashes) whose alpha is
+  below the cutoff are rejected and redrawn, so exactly ``n`` points come back
+  and cards do not turn into dark bands; colours there are filtered with
+  premultiplied alpha so transparent texels do not bleed in;
+- normal: the face normal, flipped to agree with the interpolated vertex normal
+  when the part has vertex normals;
+- skin: the barycentric blend of the three vertices' joint weights (top 4,
+  renormalised) and the point's bind-space position, so
+  ``pose_points`` can re-pose the very same points at any animation time.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import fail
+from .types import Mesh, MeshPart, PointCloud, SkinBinding
+
+MAX_ROUNDS = 64  # alpha-test redraw rounds before a mesh counts as fully transparent
+
+
+def sample_texture(texture: np.ndarray, uv: np.ndarray, premultiplied: bool = False):
+    """Bilinear RGBA lookup -> (rgb float32 (M, 3) in [0, 1], alpha float32 (M,)).
+
+    UV (0, 0) is the bottom-left of the image; texels wrap (GL_REPEAT). Blends are
+    written as ``a + (b - a) * f`` so equal neighbours give exactly their value.
+    """
+    h, w = texture.shape[:2]
+    x = uv[:, 0].astype(np.float64) * w - 0.5
+    y = (1.0 - uv[:, 1].astype(np.float64)) * h - 0.5
+    x0, y0 = np.floor(x), np.floor(y)
+    fx, fy = (x - x0).astype(np.float32)[:, None], (y - y0).astype(np.float32)[:, None]
+    x0, y0 = x0.astype(np.int64) % w, y0.astype(np.int64) % h
+    x1, y1 = (x0 + 1) % w, (y0 + 1) % h
+
+    def texel(yy, xx):
+        t = texture[yy, xx].astype(np.float32) / np.float32(255)  # k/255 exactly rounded
+        if premultiplied:
+            t[:, :3] *= t[:, 3:4]
+        return t
+
+    c00, c01, c10, c11 = texel(y0, x0), texel(y0, x1), texel(y1, x0), texel(y1, x1)
+    top = c00 + (c01 - c00) * fx
+    bottom = c10 + (c11 - c10) * fx
+    c = top + (bottom - top) * fy
+    alpha = c[:, 3]
+    rgb = c[:, :3]
+    if premultiplied:
+        rgb = np.where(alpha[:, None] > 1e-6, rgb / np.maximum(alpha, 1e-6)[:, None], 0.0)
+    return np.clip(rgb, 0, 1).astype(np.float32), alpha.astype(np.float32)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    length = np.linalg.norm(v, axis=1, keepdims=True)
+    return v / np.where(length > 0, length, 1.0)
+
+
+def _blend_skin(skin: SkinBinding, tri: np.ndarray, bary: np.ndarray):
+    """Barycentric blend of per-vertex weights -> top-4 joints and weights, renormalised."""
+    joints = skin.joints[tri].reshape(len(tri), -1).astype(np.int64)          # (M, 12)
+    weights = (skin.weights[tri] * bary[:, :, None]).reshape(len(tri), -1)    # (M, 12)
+    order = np.argsort(joints, axis=1, kind="stable")
+    joints = np.take_along_axis(joints, order, 1)
+    weights = np.take_along_axis(weights, order, 1).astype(np.float64)
+    # sum the weights of repeated joints into the last entry of each run
+    for k in range(1, joints.shape[1]):
+        same = joints[:, k] == joints[:, k - 1]
+        weights[same, k] += weights[same, k - 1]
+        weights[same, k - 1] = 0.0
+    top = np.argsort(-weights, axis=1, kind="stable")[:, :4]
+    j4 = np.take_along_axis(joints, top, 1)
+    w4 = np.take_along_axis(weights, top, 1)
+    total = w4.sum(1, keepdims=True)
+    w4 = np.where(total > 0, w4 / np.where(total > 0, total, 1), np.array([1.0, 0, 0, 0]))
+    return j4.astype(np.uint16), w4.astype(np.float32)
+
+
+def _attributes(part: MeshPart, tri: np.ndarray, bary: np.ndarray):
+    """Positions, normals, colours, alpha (and skin) of samples on one part's faces."""
+    corners = part.faces[tri]                                   # (M, 3) vertex ids
+    v = part.positions[corners].astype(np.float64)              # (M, 3, 3)
+    pos = np.einsum("mk,mkd->md", bary, v)
+    normal = _unit(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]))
+    if part.normals is not None:
+        vn = np.einsum("mk,mkd->md", bary, part.normals[corners].astype(np.float64))
+        flip = (normal * vn).sum(1) < 0
+        normal[flip] *= -1
+    m = len(tri)
+    alpha = np.full(m, float(part.base_color[3]), np.float32)
+    if part.texture is not None and part.uvs is not None:
+        uv = np.einsum("mk,mkd->md", bary, part.uvs[corners].astype(np.float64))
+        rgb, a = sample_texture(part.texture, uv, premultiplied=part.alpha_cutoff is not None)
+        rgb = rgb * part.base_color[:3]
+        alpha = alpha * a
+    else:
+        rgb = np.broadcast_to(part.base_color[:3], (m, 3)).astype(np.float32)
+    if part.colors is not None:
+        rgb = rgb * np.einsum("mk,mkd->md", bary, part.colors[corners].astype(np.float64))
+    skin = None
+    if part.skin is not None:
+        j4, w4 = _blend_skin(part.skin, corners, bary)
+        rest_p = rest_n = None
+        if part.skin.rest_positions is not None:
+            rv = part.skin.rest_positions[corners].astype(np.float64)
+            rest_p = np.einsum("mk,mkd->md", bary, rv)
+            rest_n = _unit(np.cross(rv[:, 1] - rv[:, 0], rv[:, 2] - rv[:, 0]))
+            if part.skin.rest_normals is not None:
+                rvn = np.einsum("mk,mkd->md", bary, part.skin.rest_normals[corners].astype(np.float64))
+                rest_n[(rest_n * rvn).sum(1) < 0] *= -1
+        skin = (j4, w4, rest_p, rest_n)
+    return pos, normal, np.clip(rgb, 0, 1).astype(np.float32), alpha, skin
+
+
+def sample_surface(mesh: Mesh, n: int, seed: int = 0) -> PointCloud:
+    """``n`` area-weighted surface samples of ``mesh`` (see the module docstring)."""
+    if n <= 0:
+        raise fail(mesh.name or "mesh", f"number of points must be positive, not {n}")
+    parts = [p for p in mesh.parts if len(p.faces)]
+    if not parts:
+        raise fail(mesh.name or "mesh", "mesh has no faces")
+    areas, owner = [], []
+    for i, p in enumerate(parts):
+        v = p.positions[p.faces].astype(np.float64)
+        areas.append(0.5 * np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1))
+        owner.append(np.full(len(p.faces), i))
+    area = np.concatenate(areas)
+    owner = np.concatenate(owner)
+    first = np.cumsum([0] + [len(p.faces) for p in parts])
+    total = area.sum()
+    if not total > 0 or not np.isfinite(total):
+        raise fail(mesh.name or "mesh", "mesh has no surface area")
+    cdf = np.cumsum(area) / total
+    skinned = all(p.skin is not None for p in parts)
+    tested = any(p.alpha_cutoff is not None for p in parts)
+
+    with_rest = skinned and all(p.skin.rest_positions is not None for p in parts)
+
+    rng = np.random.default_rng(seed)
+    chunks, have, accept_rate = [], 0, 1.0
+    for _ in range(MAX_ROUNDS):
+        need = n - have
+        # alpha-tested meshes draw extra candidates, sized by the last round's acceptance
+        m = need if not tested else int(need / max(accept_rate, 0.05) * 1.1) + 64
+        face = np.minimum(np.searchsorted(cdf, rng.random(m), side="right"), len(area) - 1)
+        r1, r2 = rng.random(m), rng.random(m)
+        s = np.sqrt(r1)
+        bary = np.stack([1 - s, s * (1 - r2), s * r2], 1)
+        batch = _evaluate(parts, owner[face], face - first[owner[face]], bary, skinned, with_rest)
+        got = len(batch["pos"])
+        accept_rate = max(got / m, 1e-3)
+        take = min(got, need)
+        chunks.append({k: v[:take] for k, v in batch.items()})
+        have += take
+        if have >= n:
+            break
+    else:
+        raise fail(mesh.name or "mesh", "alpha-tested surfaces are (almost) fully transparent")
+    cat = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
+    skin = None
+    if skinned:
+        skin = SkinBinding(joints=cat["j"], weights=cat["w"],
+                           rest_positions=cat["rp"].astype(np.float32) if with_rest else None,
+                           rest_normals=cat["rn"].astype(np.float32) if with_rest else None)
+    return PointCloud(positions=cat["pos"].astype(np.float32), colors=cat["rgb"].astype(np.float32),
+                      normals=cat["nrm"].astype(np.float32), skin=skin)
+
+
+def _evaluate(parts, owner, face, bary, skinned: bool, with_rest: bool) -> dict:
+    """Attributes of one round of candidates, alpha-rejected ones dropped, in draw order."""
+    out = {k: [] for k in ("pos", "nrm", "rgb") + (("j", "w") if skinned else ())
+           + (("rp", "rn") if with_rest else ())}
+    kept = []
+    for i in np.unique(owner):
+        sel = np.nonzero(owner == i)[0]
+        part = parts[i]
+        pos, nrm, rgb, alpha, skin = _attributes(part, face[sel], bary[sel])
+        keep = np.ones(len(sel), bool) if part.alpha_cutoff is None else alpha >= part.alpha_cutoff
+        kept.append(sel[keep])
+        values = {"pos": pos, "nrm": nrm, "rgb": rgb}
+        if skinned:
+            values.update(j=skin[0], w=skin[1], rp=skin[2], rn=skin[3])
+        for k in out:
+            out[k].append(values[k][keep])
+    # restore draw order so the result does not depend on how parts are grouped
+    order = np.argsort(np.concatenate(kept), kind="stable")
+    return {k: np.concatenate(v)[order] for k, v in out.items()}
+
+
+def subsample(cloud: PointCloud, fraction: float | None = None, n: int | None = None,
+              seed: int = 0) -> PointCloud:
+    """A random subset of a cloud (without replacement, original order kept), seeded."""
+    total = len(cloud)
+    if (fraction is None) == (n is None):
+        raise ValueError("give exactly one of fraction or n")
+    if fraction is not None:
+        if not 0 < fraction <= 1:
+            raise fail("subsample", f"fraction must be in (0, 1], not {fraction}")
+        k = max(1, int(round(total * fraction)))
+    else:
+        if n <= 0:
+            raise fail("subsample", f"number of points must be positive, not {n}")
+        k = min(int(n), total)
+    rng = np.random.default_rng(seed)
+    idx = np.sort(rng.choice(total, size=k, replace=False))
+    skin = None
+    if cloud.skin is not None:
+        s = cloud.skin
+        skin = SkinBinding(s.joints[idx], s.weights[idx],
+                           None if s.rest_positions is None else s.rest_positions[idx],
+                           None if s.rest_normals is None else s.rest_normals[idx])
+    return PointCloud(positions=cloud.positions[idx], colors=cloud.colors[idx],
+                      normals=None if cloud.normals is None else cloud.normals[idx], skin=skin)

@@ -1,0 +1,57 @@
+"""`pointlift sample`: a mesh, skinned body (at a time) or cloud -> a coloured PLY with normals."""
+from __future__ import annotations
+
+import argparse
+
+from ..errors import PointliftError
+
+HELP = "sample a subject (mesh, skinned body at --time, cloud, PLY sequence) to a coloured PLY"
+
+DEFAULT_MESH_POINTS = 100_000
+DEFAULT_CLOUD_FRACTION = 0.1
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("subject", metavar="SUBJECT",
+                   help="a .ply, .obj, .glb or .gltf file, a folder holding one, or a folder of PLY frames")
+    size = p.add_mutually_exclusive_group()
+    size.add_argument("--points", type=int, metavar="N",
+                      help=f"number of points (meshes: surface samples, default {DEFAULT_MESH_POINTS}; "
+                           "clouds: a random subset)")
+    size.add_argument("--fraction", type=float, metavar="F",
+                      help=f"fraction of the dense points (clouds: of their points, default "
+                           f"{DEFAULT_CLOUD_FRACTION}; meshes: F x vertex count surface samples)")
+    p.add_argument("--out", required=True, metavar="CLOUD.ply", help="output PLY (written atomically)")
+    p.add_argument("--time", type=float, default=None, metavar="T",
+                   help="animation time in seconds (skinned: looped over the clip; sequences: the frame "
+                        "at T); default: rest pose / first frame")
+    p.add_argument("--clip", default=None, metavar="NAME",
+                   help="animation clip by name or index (default: the first)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (same seed, same file)")
+    p.add_argument("--ascii", action="store_true", help="write ascii PLY instead of binary little-endian")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..assets import load_subject, sample_surface, subsample, write_ply
+
+    if args.points is not None and args.points <= 0:
+        raise PointliftError(f"--points must be positive, not {args.points}")
+    if args.fraction is not None and not 0 < args.fraction <= 1:
+        raise PointliftError(f"--fraction must be in (0, 1], not {args.fraction}")
+    subject = load_subject(args.subject)
+    if subject.kind in ("cloud", "sequence") and subject.cloud(args.time) is not None:
+        dense = subject.cloud(args.time)
+        if args.points is not None:
+            cloud = subsample(dense, n=min(args.points, len(dense)), seed=args.seed)
+        else:
+            cloud = subsample(dense, fraction=args.fraction or DEFAULT_CLOUD_FRACTION, seed=args.seed)
+    else:
+        mesh = subject.mesh(args.time, args.clip)
+        n = args.points
+        if n is None:
+            n = (max(1, round(args.fraction * mesh.vertex_count)) if args.fraction is not None
+                 else DEFAULT_MESH_POINTS)
+        cloud = sample_surface(mesh, n, seed=args.seed)
+    write_ply(cloud, args.out, encoding="ascii" if args.ascii else "binary_little_endian")
+    print(f"{args.out}: {len(cloud)} points from {subject.name} ({subject.kind})")
+    return 0
