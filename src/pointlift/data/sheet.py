@@ -1,0 +1,83 @@
+"""Contact sheet of a dataset: one row per depth, input | target pairs, labelled."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import fail
+from .manifest import Manifest
+
+LABEL_H = 14     # px of label under each pair
+ROW_LABEL_W = 44  # px of the depth label left of each row
+GAP = 6
+
+
+def _font():
+    from PIL import ImageFont
+
+    return ImageFont.load_default()
+
+
+def _round_robin(views: list) -> list:
+    """Views reordered to take turns between subjects, so a short row shows them all."""
+    per_subject: dict[str, list] = {}
+    for v in views:
+        per_subject.setdefault(v.subject, []).append(v)
+    queues = list(per_subject.values())
+    out = []
+    for k in range(max(len(q) for q in queues)):
+        out.extend(q[k] for q in queues if k < len(q))
+    return out
+
+
+def contact_sheet(folder, per_depth: int = 4, cell: int = 128) -> "object":
+    """A Pillow image: for each depth (a row), ``per_depth`` views as input|target pairs."""
+    from PIL import Image, ImageDraw
+
+    folder = Path(folder)
+    manifest = Manifest.load(folder)
+    if not manifest.views:
+        raise fail(folder / "manifest.json", "has no views")
+    by_depth: dict[float, list] = {}
+    for v in manifest.views:
+        by_depth.setdefault(v.depth, []).append(v)
+    by_depth = {d: _round_robin(vs) for d, vs in by_depth.items()}
+    depths = sorted(by_depth)
+    cols = min(per_depth, max(len(vs) for vs in by_depth.values()))
+    pair_w = 2 * cell
+    width = ROW_LABEL_W + cols * (pair_w + GAP)
+    height = LABEL_H + len(depths) * (cell + LABEL_H + GAP)
+    sheet = Image.new("RGB", (width, height), (40, 40, 40))
+    draw = ImageDraw.Draw(sheet)
+    font = _font()
+    for c in range(cols):
+        draw.text((ROW_LABEL_W + c * (pair_w + GAP) + 2, 1), "input | target", fill=(200, 200, 200), font=font)
+    for r, depth in enumerate(depths):
+        y = LABEL_H + r * (cell + LABEL_H + GAP)
+        draw.text((4, y + cell // 2 - 6), f"{depth:g} m", fill=(255, 255, 255), font=font)
+        for c, v in enumerate(by_depth[depth][:cols]):
+            x = ROW_LABEL_W + c * (pair_w + GAP)
+            for k, rel in enumerate((v.input, v.target)):
+                path = folder / rel
+                if not path.is_file():
+                    raise fail(path, f"missing (view {v.id})")
+                with Image.open(path) as im:
+                    tile = im.convert("RGB").resize((cell, cell), Image.LANCZOS)
+                sheet.paste(tile, (x + k * cell, y))
+            label = f"{v.subject[:18]}  az {v.azimuth:.0f}  el {v.elevation:.0f}"
+            draw.text((x + 2, y + cell + 1), label, fill=(220, 220, 220), font=font)
+    return sheet
+
+
+def write_sheet(folder, out, per_depth: int = 4, cell: int = 128) -> Path:
+    """Write the contact sheet PNG atomically; returns its path."""
+    import os
+
+    out = Path(out)
+    image = contact_sheet(folder, per_depth, cell)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
+    image.save(tmp, format="PNG")
+    os.replace(tmp, out)
+    return out
+
+
