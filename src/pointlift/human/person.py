@@ -1,0 +1,126 @@
+"""A seeded person: anny body + our appearance -> GLB bytes (static or skinned + animated).
+
+``make_person(seed)`` draws, in a fixed order from ``numpy.random.default_rng(seed)``:
+the phenotype (``body.phenotype_from_seed``), then the outfit
+(``appearance.draw_outfit``). The same arguments give byte-identical GLBs.
+
+Static: the mesh in the requested still pose (default ``idle``), feet on y = 0.
+Animated: the mesh in anny's rest pose as bind pose, 104 joints (anny's full
+rig: its skin weights reference all of them) with inverse bind matrices, the
+four strongest of anny's up-to-nine weights per vertex (renormalised), and one
+looped clip. The joint nodes' own transforms are the clip's first frame, so a
+viewer that does not play the clip still shows the person standing on y = 0.
+"""
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .appearance import bake_texture, draw_outfit, outfit_dict
+from .body import anny_age_to_years, anny_forward, build_body, phenotype_from_seed
+from .glb import Clip, Skin, encode_glb
+from .motion import CLIPS, still_pose
+
+ATTRIBUTION = ("Body model: anny (NAVER, Apache-2.0), MakeHuman CC0 data; "
+               "appearance: pointlift (procedural)")
+
+
+@dataclass
+class Person:
+    glb: bytes
+    phenotype: dict
+    outfit: dict
+    height: float
+    vertices: int
+    triangles: int
+    animated: bool
+
+
+def _png(texture: np.ndarray) -> bytes:
+    from PIL import Image
+    buf = io.BytesIO()
+    Image.fromarray(texture).save(buf, format="PNG", optimize=False, compress_level=6)
+    return buf.getvalue()
+
+
+def _top4(indices: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    order = np.argsort(-weights, axis=1, kind="stable")[:, :4]
+    w = np.take_along_axis(weights, order, 1)
+    j = np.take_along_axis(indices, order, 1)
+    w = w / w.sum(1, keepdims=True)
+    j = np.where(w > 0, j, 0)
+    return j.astype(np.uint16), w.astype(np.float32)
+
+
+def _rigid_inverse(m: np.ndarray) -> np.ndarray:
+    """Inverse of rigid 4x4 frames, with an exact (0, 0, 0, 1) last row (glTF validators check it)."""
+    r = np.transpose(m[..., :3, :3], (0, 2, 1))
+    out = np.zeros_like(m)
+    out[..., :3, :3] = r
+    out[..., :3, 3] = -np.einsum("jab,jb->ja", r, m[..., :3, 3])
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def _locals(poses: np.ndarray, parents: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """World bone frames (T, J, 4, 4) -> local translations (T, J, 3) and xyzw quaternions."""
+    local = poses.copy()
+    for j, p in enumerate(parents):
+        if p >= 0:
+            local[:, j] = _rigid_inverse(poses[:, p]) @ poses[:, j]
+    t = local[..., :3, 3]
+    q = Rotation.from_matrix(local[..., :3, :3].reshape(-1, 3, 3)).as_quat().reshape(*t.shape[:2], 4)
+    # one sign per joint: w >= 0 at frame 0, then no flips along time (LINEAR interpolation)
+    q[0] *= np.where(q[0, :, 3:] < 0, -1.0, 1.0)
+    for k in range(1, len(q)):
+        q[k] *= np.where(np.sum(q[k] * q[k - 1], -1, keepdims=True) < 0, -1.0, 1.0)
+    return t, q
+
+
+def make_person(seed: int = 0, gender: float | None = None, age_years: float | None = None,
+                pose: str = "idle", animate: str | None = None, texture_size: int = 1024,
+                fps: float = 30.0) -> Person:
+    rng = np.random.default_rng(seed)
+    phenotype = phenotype_from_seed(rng, gender=gender, age_years=age_years)
+    outfit = draw_outfit(rng, phenotype)
+
+    if animate:
+        fn, period = CLIPS[animate]
+        times = np.linspace(0.0, period, int(round(period * fps)) + 1)
+        deltas = fn(times, period)
+        first = {k: v[:1] for k, v in deltas.items()}
+        body = build_body(phenotype, first)           # frame 0 puts the feet on the floor
+    else:
+        body = build_body(phenotype, still_pose(pose))
+
+    texture = bake_texture(body, outfit, texture_size, seed=seed)
+    extras = {
+        "pointlift": {"seed": int(seed), "phenotype": phenotype,
+                      "age_years": round(anny_age_to_years(phenotype["age"]), 1),
+                      "outfit": outfit_dict(outfit), "pose": None if animate else pose,
+                      "clip": animate},
+        "attribution": ATTRIBUTION,
+    }
+    if animate:
+        frames = anny_forward(phenotype, deltas)["bone_poses"]         # (T, J, 4, 4) anny frame
+        world = body.to_world[None, None] @ frames
+        trans, quats = _locals(world, body.bone_parents)
+        rest_t, rest_q = _locals(body.bone_pose[None], body.bone_parents)
+        joints, weights = _top4(body.bone_indices, body.bone_weights)
+        # "upperarm01.L" -> "upperarm01_L": three.js treats "." in node names as a property path
+        skin = Skin(joint_names=[b.replace(".", "_") for b in body.bone_labels], parents=body.bone_parents,
+                    local_translations=rest_t[0], local_rotations=rest_q[0],
+                    inverse_bind=_rigid_inverse(body.bone_rest), joints=joints, weights=weights)
+        clip = Clip(name=animate, times=times, translations=trans, rotations=quats)
+        glb = encode_glb(body.rest_positions, body.rest_normals, body.uvs, body.faces, _png(texture),
+                         skin=skin, clips=[clip], name=f"person-{seed}", copyright=ATTRIBUTION,
+                         extras=extras)
+    else:
+        glb = encode_glb(body.positions, body.normals, body.uvs, body.faces, _png(texture),
+                         name=f"person-{seed}", copyright=ATTRIBUTION, extras=extras)
+    return Person(glb=glb, phenotype=phenotype, outfit=outfit_dict(outfit),
+                  height=float(body.positions[:, 1].max() - body.positions[:, 1].min()),
+                  vertices=len(body.positions), triangles=len(body.faces), animated=bool(animate))
