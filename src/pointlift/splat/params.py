@@ -13,7 +13,10 @@ when a VR user turns their head):
 The same JSON is read by Python (training pairs) and by the web viewer, and
 the same GLSL (``shaders/splat.vert``) evaluates it; ``splat_size`` below is
 the reference the shader is tested against. Defaults close holes for a
-100 k-point body (a 10 % cloud of a 1 M scan) at 1-6 m at 50 deg vertical FOV.
+100 k-point body (a 10 % cloud of a 1 M scan) at 1-6 m at 50 deg vertical FOV
+with normal-facing squares: `pointlift fit-size` measured 12-16 mm needed on
+MakeHuman people, nearly constant in distance (the gap to cover is the point
+spacing on the surface), so the law is almost flat: 14.2 mm at 1 m, 15.8 mm at 6 m.
 """
 from __future__ import annotations
 
@@ -34,15 +37,15 @@ class SplatParams:
 
     law: str = "poly"
     """Size law: ``inverse`` (size = lam/dist) or ``poly`` (clamped quadratic)."""
-    lam: float = 0.012
+    lam: float = 0.015
     """``inverse`` law numerator (metres x metres)."""
     a: float = 0.5
     """``poly``: lower clamp of the distance (m)."""
     b: float = 8.0
     """``poly``: upper clamp of the distance (m)."""
-    c: float = 0.006
+    c: float = 0.014
     """``poly``: constant term (m)."""
-    d: float = 0.0025
+    d: float = 0.0003
     """``poly``: linear term (m per m)."""
     e: float = 0.0
     """``poly``: quadratic term (m per m^2)."""

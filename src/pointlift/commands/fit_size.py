@@ -1,0 +1,182 @@
+"""`pointlift fit-size`: calibrate the splat size law (poly, paper eqs. 2-3).
+
+Automatic: `pointlift fit-size SUBJECT --out params.json` takes a sparse cloud
+of the subject (N surface samples of a mesh, or a fraction of a cloud), and at
+each camera distance finds the smallest world size whose splats cover the dense
+target (the mesh outline, or the full cloud splatted with --target-splat) to
+--coverage at every view, then fits size = c + d*x + e*x^2 to those sizes and
+prints a table (size, coverage, spill, and the same for the fitted law).
+Normal-facing splats are culled on back faces, so for them the outline's
+back-facing pixels (thin cloth seen from inside) are left out ("back %").
+
+Judged: `pointlift fit-size --samples samples.csv --out params.json` fits
+(distance, size) pairs a person chose (the viewer's ?calibrate=1 mode saves
+the same CSV); the clamp range is the judged range.
+
+Examples:
+  pointlift fit-size person.obj --points 10000 --out p10k.json --plot p10k.png
+  pointlift fit-size scan.ply --fraction 0.1 --orient camera --out p.json
+  pointlift fit-size --samples judged.csv --out p.json --plot p.png
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import replace
+from pathlib import Path
+
+from ..errors import PointliftError, fail
+
+HELP = "fit the splat size law: automatically from coverage of a subject, or from judged samples"
+
+DEFAULT_MESH_POINTS = 100_000
+DEFAULT_CLOUD_FRACTION = 0.1
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.description = __doc__.split("\n\n", 1)[1].strip() if __doc__ else HELP
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
+    p.add_argument("subject", nargs="?", metavar="CLOUD|SUBJECT",
+                   help="a point cloud (PLY) or mesh (OBJ, GLB, PLY with faces) for the automatic fit")
+    p.add_argument("--samples", metavar="CSV",
+                   help="fit judged (distance, size) pairs from a CSV file with a 'distance,size' header (metres)")
+    p.add_argument("--out", required=True, metavar="PARAMS.json", help="where to write the fitted SplatParams")
+    p.add_argument("--plot", metavar="PNG", help="also write a plot: samples and fitted curve (+ coverage and spill)")
+    dens = p.add_mutually_exclusive_group()
+    dens.add_argument("--points", type=int, metavar="N",
+                      help=f"sparse density: N points (default for a mesh: {DEFAULT_MESH_POINTS})")
+    dens.add_argument("--fraction", type=float, metavar="F",
+                      help=f"sparse density: fraction of a cloud's points (default for a cloud: {DEFAULT_CLOUD_FRACTION})")
+    p.add_argument("--depths", default="0.5:8:0.5", metavar="START:STOP:STEP|LIST",
+                   help="camera distances in metres (default 0.5:8:0.5)")
+    p.add_argument("--size", type=int, default=256, metavar="PX", help="square image size (default 256)")
+    p.add_argument("--views", type=int, default=4, help="azimuths per distance, evenly spaced (default 4)")
+    p.add_argument("--elevation", type=float, default=0.0, metavar="DEG", help="camera elevation (default 0)")
+    p.add_argument("--coverage", type=float, default=0.995,
+                   help="fraction of the target's pixels the splats must cover at every view (default 0.995)")
+    p.add_argument("--envelope", action="store_true",
+                   help="lift the fitted curve above every per-distance size (coverage met at each, more spill)")
+    p.add_argument("--splat", metavar="PARAMS.json",
+                   help="SplatParams giving shape, orientation and the other fields of the result (default: defaults)")
+    p.add_argument("--orient", choices=("normal", "camera"), help="override the splat orientation")
+    p.add_argument("--target-splat", metavar="PARAMS.json",
+                   help="cloud subjects: the size law the full cloud is splatted with as the target (default: defaults)")
+    p.add_argument("--write-samples", metavar="CSV", help="automatic fit: also write the (distance, size) pairs found")
+    p.add_argument("--time", type=float, metavar="T",
+                   help="animated subjects and sequences: the time (s) to fit on (default: rest pose / first frame)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sampling and of the azimuth offset (default 0)")
+
+
+def run(args) -> int:
+    from ..splat.fit import atomic_write, describe_law, fit_law, plot_fit, read_samples
+    from ..splat.params import SplatParams
+
+    if (args.samples is None) == (args.subject is None):
+        raise PointliftError("give a CLOUD|SUBJECT for the automatic fit or --samples CSV, not both or neither")
+    base = SplatParams.load(args.splat) if args.splat else SplatParams()
+    if args.orient:
+        base = replace(base, orient=args.orient)
+
+    if args.samples:
+        samples = read_samples(args.samples)
+        try:
+            law = fit_law(samples, base=base)
+        except ValueError as exc:
+            raise fail(args.samples, str(exc)) from None
+        print(f"{len(samples)} judged samples, {samples[:, 0].min():g}-{samples[:, 0].max():g} m")
+        print(f"{'dist m':>8} {'size mm':>8} {'fit mm':>8}")
+        for x, s in samples:
+            print(f"{x:8.3f} {s * 1e3:8.3f} {law.size(x) * 1e3:8.3f}")
+        results, title = None, f"judged: {Path(args.samples).name}"
+    else:
+        samples, results, law, title = _automatic(args, base)
+
+    print(describe_law(law))
+    atomic_write(args.out, json.dumps(law.to_dict(), indent=2, sort_keys=True) + "\n")
+    print(f"wrote {args.out}")
+    if args.plot:
+        plot_fit(args.plot, samples, law, results, title=title, coverage=None if results is None else args.coverage)
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def _load(path, time: float):
+    """The subject's Mesh (posed at ``time`` when skinned) or, for clouds, its PointCloud."""
+    from ..assets import load_subject
+
+    subject = load_subject(path)
+    mesh = subject.mesh(time=time)
+    return mesh if mesh is not None else subject.cloud(time=time)
+
+
+def _automatic(args, base):
+    import numpy as np
+    from tqdm import tqdm
+
+    from ..assets.sample import sample_surface, subsample
+    from ..assets.types import Mesh, PointCloud, center_of
+    from ..data.cameras import ring_camera
+    from ..splat.fit import FacingMesh, auto_fit, format_table, parse_depths, write_samples
+    from ..splat.params import SplatParams
+    from ..splat.render import get_renderer
+
+    depths = parse_depths(args.depths)
+    if not 0 < args.coverage <= 1:
+        raise PointliftError(f"--coverage {args.coverage}: must be in (0, 1]")
+    if args.size < 16 or args.size > 4096:
+        raise PointliftError(f"--size {args.size}: must be 16-4096 px")
+    if args.views < 1:
+        raise PointliftError(f"--views {args.views}: must be at least 1")
+    subject = _load(args.subject, args.time)
+    if isinstance(subject, Mesh):
+        if args.fraction is not None:
+            raise fail(args.subject, "--fraction needs a cloud; give --points N for a mesh")
+        n = args.points or DEFAULT_MESH_POINTS
+        sparse = sample_surface(subject, n, seed=args.seed)
+        positions = np.concatenate([p.positions for p in subject.parts])
+        density = f"{n} surface samples of the mesh"
+    elif isinstance(subject, PointCloud):
+        if args.points is not None:
+            sparse = subsample(subject, n=args.points, seed=args.seed)
+        else:
+            sparse = subsample(subject, fraction=args.fraction or DEFAULT_CLOUD_FRACTION, seed=args.seed)
+        positions = subject.positions
+        density = f"{len(sparse)} of the cloud's {len(subject)} points"
+    else:
+        raise fail(args.subject, "holds neither a mesh nor a point cloud")
+    target_law = SplatParams.load(args.target_splat) if args.target_splat else SplatParams()
+
+    renderer = get_renderer()
+    centre = center_of(positions)
+    offset = float(np.random.default_rng(args.seed).uniform(0, 360 / args.views))
+    azimuths = [offset + k * 360 / args.views for k in range(args.views)]
+    cameras = {d: [ring_camera(centre, d, az, args.elevation, args.size, args.size) for az in azimuths]
+               for d in depths}
+    if isinstance(subject, Mesh):
+        # normal-facing splats cannot fill back faces: cover only what faces the camera
+        facing = FacingMesh(subject)
+        outlines, targets = {}, {}
+        for d, cams in cameras.items():
+            pairs = [facing.masks(renderer, c) for c in cams]
+            outlines[d] = [o for o, _ in pairs]
+            targets[d] = [f if base.orient == "normal" else o for o, f in pairs]
+    else:
+        dense = replace(target_law, lighting=False, orient=base.orient)
+        targets = {d: [renderer.render_cloud(subject, c, dense).mask for c in cams] for d, cams in cameras.items()}
+        outlines = targets
+    print(f"{args.subject}: {density}, {len(depths)} distances x {args.views} views at {args.size}² px, "
+          f"coverage >= {100 * args.coverage:g} %, {base.orient}-facing {base.shape}s")
+    with tqdm(desc="fit-size", unit="render", leave=False) as bar:
+        results, law = auto_fit(sparse, targets, cameras,
+                                lambda cloud, cam, p: renderer.render_cloud(cloud, cam, p).mask,
+                                params=base, coverage=args.coverage, progress=bar.update, outlines=outlines,
+                                envelope=args.envelope)
+    print(format_table(results))
+    short = [r.depth for r in results if not r.reached]
+    if short:
+        print(f"warning: coverage {100 * args.coverage:g} % not reached at {', '.join(f'{d:g}' for d in short)} m")
+    samples = np.array([(r.depth, r.size) for r in results])
+    if args.write_samples:
+        write_samples(args.write_samples, samples)
+    title = f"{Path(args.subject).name}: {len(sparse)} points, {args.size}² px"
+    return samples, results, law, title
