@@ -254,15 +254,16 @@ def test_empty_cloud_gives_background(r8):
 @pytest.mark.parametrize("vert,frag", [("splat.vert", "splat.frag"), ("mesh.vert", "mesh.frag")])
 def test_shaders_compile_as_glsl_es_300(r8, vert, frag):
     """The web compiles the same bodies with the ES header; desktop GL >= 4.3 accepts ES 3.00."""
-    prog = r8.ctx.program(vertex_shader=shader_source(vert, "es300"), fragment_shader=shader_source(frag, "es300"))
-    assert "projectionMatrix" in prog
-    prog.release()
+    with r8.ctx:   # the renderer binds its context only while it draws
+        prog = r8.ctx.program(vertex_shader=shader_source(vert, "es300"), fragment_shader=shader_source(frag, "es300"))
+        assert "projectionMatrix" in prog
+        prog.release()
 
 
 def test_es_300_check_is_strict(r8):
     # the check above would catch an implicit int -> float conversion
     bad = "#version 300 es\nprecision highp float;\nout vec4 c;\nvoid main() { float x = 1; c = vec4(x); }\n"
-    with pytest.raises(Exception):
+    with r8.ctx, pytest.raises(Exception):
         r8.ctx.program(vertex_shader=shader_source("splat.vert", "es300"), fragment_shader=bad)
 
 
@@ -276,3 +277,23 @@ def test_parts_sharing_a_texture_survive_forgetting_one(r8):
     r8.forget(left)                      # drops the shared texture's GPU copy too
     after = r8.render_mesh(Mesh([right]), cam).rgb8()
     assert quadrant_pixels(after) == QUADRANTS and np.array_equal(before, r8.render_mesh(mesh, cam).rgb8())
+
+
+def test_renderers_in_one_process_do_not_draw_into_each_other():
+    """Every new context is made current: a renderer must bind its own before drawing,
+    or it draws with its buffer names into the newest (or a released) context."""
+    rng = np.random.default_rng(1)
+    c = cloud(rng.normal(0, 0.2, (500, 3)), rng.random((500, 3)), rng.normal(size=(500, 3)))
+    cam = ring_camera((0, 0, 0), 1.5, 30, 10, 64, 64)
+    with Renderer() as first:
+        alone = first.render_cloud(c, cam).data
+        with Renderer() as second:          # made current on creation
+            dead = cloud(rng.normal(0, 0.2, (300, 3)))
+            second.render_cloud(dead, ring_camera((0, 0, 0), 1.5, 90, 10, 32, 32))
+            other = cloud(rng.normal(0, 0.2, (300, 3)), np.zeros((300, 3)))
+            before = second.render_cloud(other, cam).data
+            assert np.array_equal(first.render_cloud(c, cam).data, alone)
+            del dead                         # its GPU copy is freed in second's context only
+            assert np.array_equal(first.render_cloud(c, cam).data, alone)
+            assert np.array_equal(second.render_cloud(other, cam).data, before)
+        assert np.array_equal(first.render_cloud(c, cam).data, alone)   # second released

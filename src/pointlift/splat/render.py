@@ -18,10 +18,13 @@ once; after editing arrays *in place*, call ``forget(obj)``.
 
 ``get_renderer()`` gives the process's shared renderer (one context per
 process); ``Renderer()`` makes a private one. ``release()`` frees everything.
+GL calls go to whichever context is current, so several renderers can live in
+one process: each binds its own context around everything it does.
 """
 from __future__ import annotations
 
 import weakref
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -123,76 +126,83 @@ class Renderer:
         self._fbo_size = None
         self._cache: dict[int, tuple] = {}     # id(obj) -> (arrays it was built from, GL objects)
         self._textures: dict[int, tuple] = {}  # id(texture array) -> (weak ref to it, texture)
+        self._trash: list = []                 # GL objects of dead clouds / parts, freed when bound
+        self._bound_now = False
         self._released = False
 
     # --- info ---------------------------------------------------------------
     @property
     def gl_renderer(self) -> str:
         """The GL_RENDERER string (``llvmpipe ...`` on a CPU, the GPU's name otherwise)."""
-        return self.ctx.info["GL_RENDERER"]
+        with self._bound():
+            return self.ctx.info["GL_RENDERER"]
 
     # --- public API -----------------------------------------------------------
     def render_cloud(self, cloud, camera, params: SplatParams | None = None) -> Frame:
         """Splat ``cloud`` (a ``PointCloud``) as seen by ``camera`` (a ``Camera``)."""
         params = params or SplatParams()
-        self._begin(camera, params)
-        if len(cloud):
-            prog = self.splat_program
-            self._set_camera(prog, camera)
-            _set(prog, "u_law", 0 if params.law == "inverse" else 1)
-            _set(prog, "u_lam", float(params.lam))
-            _set(prog, "u_clamp", (float(params.a), float(params.b)))
-            _set(prog, "u_poly", (float(params.c), float(params.d), float(params.e)))
-            _set(prog, "u_scale", float(params.scale))
-            _set(prog, "u_orient", 0 if params.orient == "normal" else 1)
-            _set(prog, "u_shape", 0 if params.shape == "square" else 1)
-            self._set_lighting(prog, params)
-            self._cloud_vao(cloud).render(self._gl.TRIANGLE_STRIP, vertices=4, instances=len(cloud))
-        return self._finish()
+        with self._bound():
+            self._begin(camera, params)
+            if len(cloud):
+                prog = self.splat_program
+                self._set_camera(prog, camera)
+                _set(prog, "u_law", 0 if params.law == "inverse" else 1)
+                _set(prog, "u_lam", float(params.lam))
+                _set(prog, "u_clamp", (float(params.a), float(params.b)))
+                _set(prog, "u_poly", (float(params.c), float(params.d), float(params.e)))
+                _set(prog, "u_scale", float(params.scale))
+                _set(prog, "u_orient", 0 if params.orient == "normal" else 1)
+                _set(prog, "u_shape", 0 if params.shape == "square" else 1)
+                self._set_lighting(prog, params)
+                self._cloud_vao(cloud).render(self._gl.TRIANGLE_STRIP, vertices=4, instances=len(cloud))
+            return self._finish()
 
     def render_mesh(self, mesh, camera, params: SplatParams | None = None) -> Frame:
         """Render ``mesh`` (a ``Mesh``) textured and two-sided; lighting and background
         come from ``params`` (the same light as the splats)."""
         params = params or SplatParams()
-        self._begin(camera, params)
-        prog = self.mesh_program
-        self._set_camera(prog, camera)
-        self._set_lighting(prog, params)
-        for part in mesh.parts:
-            if len(part.faces) == 0:
-                continue
-            vao, texture = self._part_vao(part)
-            (texture or self._white).use(location=0)
-            _set(prog, "u_texture", 0)
-            _set(prog, "u_hasTexture", 1 if texture is not None else 0)
-            base = [float(x) for x in np.asarray(part.base_color, np.float64).reshape(-1)[:4]]
-            _set(prog, "u_baseColor", tuple(base + [1.0] * (4 - len(base))))
-            cutoff = -1.0 if part.alpha_cutoff is None else float(part.alpha_cutoff)
-            _set(prog, "u_alphaCutoff", cutoff)
-            vao.render(self._gl.TRIANGLES)
-        return self._finish()
+        with self._bound():
+            self._begin(camera, params)
+            prog = self.mesh_program
+            self._set_camera(prog, camera)
+            self._set_lighting(prog, params)
+            for part in mesh.parts:
+                if len(part.faces) == 0:
+                    continue
+                vao, texture = self._part_vao(part)
+                (texture or self._white).use(location=0)
+                _set(prog, "u_texture", 0)
+                _set(prog, "u_hasTexture", 1 if texture is not None else 0)
+                base = [float(x) for x in np.asarray(part.base_color, np.float64).reshape(-1)[:4]]
+                _set(prog, "u_baseColor", tuple(base + [1.0] * (4 - len(base))))
+                cutoff = -1.0 if part.alpha_cutoff is None else float(part.alpha_cutoff)
+                _set(prog, "u_alphaCutoff", cutoff)
+                vao.render(self._gl.TRIANGLES)
+            return self._finish()
 
     def forget(self, obj) -> None:
         """Drop the cached GPU copy of a cloud, mesh or part, textures included
         (after editing its arrays in place)."""
-        for o in getattr(obj, "parts", [obj]):
-            self._drop(id(o))
-            if getattr(o, "texture", None) is not None:
-                self._drop_texture(id(o.texture))
+        with self._bound():
+            for o in getattr(obj, "parts", [obj]):
+                self._drop(id(o))
+                if getattr(o, "texture", None) is not None:
+                    self._drop_texture(id(o.texture))
 
     def release(self) -> None:
         """Free every GL object and the context itself."""
         if self._released:
             return
-        for key in list(self._cache):
-            self._drop(key)
-        for key in list(self._textures):
-            self._drop_texture(key)
-        if self._fbo is not None:
-            for att in (*self._fbo.color_attachments, self._fbo.depth_attachment):
-                att.release()
-            self._fbo.release()
-            self._fbo = None
+        with self._bound():
+            for key in list(self._cache):
+                self._drop(key)
+            for key in list(self._textures):
+                self._drop_texture(key)
+            if self._fbo is not None:
+                for att in (*self._fbo.color_attachments, self._fbo.depth_attachment):
+                    att.release()
+                self._fbo.release()
+                self._fbo = None
         self.ctx.release()
         self._released = True
         global _SHARED
@@ -206,6 +216,30 @@ class Renderer:
         self.release()
 
     # --- frame ------------------------------------------------------------------
+    @contextmanager
+    def _bound(self):
+        """Make this renderer's context current for the block: creating any context makes
+        that one current, and GL names (buffers, programs) mean something else there.
+        GL objects of dead clouds and parts are freed here too. Nested blocks keep the
+        outer binding (moderngl's exit unbinds the context, it does not restore one)."""
+        if self._released:
+            raise RuntimeError("this renderer was released")
+        if self._bound_now:
+            yield
+            return
+        with self.ctx:
+            self._bound_now = True
+            try:
+                self._empty_trash()
+                yield
+                self._empty_trash()
+            finally:
+                self._bound_now = False
+
+    def _empty_trash(self) -> None:
+        while self._trash:
+            self._trash.pop().release()
+
     def _begin(self, camera, params: SplatParams) -> None:
         size = (int(camera.width), int(camera.height))
         if self._fbo_size != size:
@@ -264,10 +298,10 @@ class Renderer:
         return gl_objects
 
     def _drop(self, key) -> None:
+        # no GL call here: finalizers run at any time, in any thread, under any context
         hit = self._cache.pop(key, None)
         if hit is not None and not self._released:
-            for o in hit[1]:
-                o.release()
+            self._trash.extend(hit[1])
 
     def _cloud_vao(self, cloud):
         arrays = (cloud.positions, cloud.colors, cloud.normals)
@@ -337,7 +371,7 @@ class Renderer:
     def _drop_texture(self, key) -> None:
         hit = self._textures.pop(key, None)
         if hit is not None and not self._released:
-            hit[1].release()
+            self._trash.append(hit[1])
 
 
 def _active(prog, names) -> list[str]:
