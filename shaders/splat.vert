@@ -21,6 +21,25 @@ in vec3 center;
 in vec3 color;
 in vec3 normal;         // (0, 0, 0) when the cloud has no normals
 
+#ifdef SKINNING
+// Skinned humans (web viewer only; the Python renderer never defines SKINNING):
+// linear blend skinning of the point and its normal, bone matrices read from
+// three.js's bone texture (4 RGBA32F texels per matrix).
+in vec4 skinIndex;
+in vec4 skinWeight;
+uniform mat4 bindMatrix;
+uniform mat4 bindMatrixInverse;
+uniform highp sampler2D boneTexture;
+mat4 boneMatrix(float i) {
+  int size = textureSize(boneTexture, 0).x;
+  int j = int(i) * 4;
+  int x = j % size;
+  int y = j / size;
+  return mat4(texelFetch(boneTexture, ivec2(x, y), 0), texelFetch(boneTexture, ivec2(x + 1, y), 0),
+              texelFetch(boneTexture, ivec2(x + 2, y), 0), texelFetch(boneTexture, ivec2(x + 3, y), 0));
+}
+#endif
+
 out vec3 v_color;
 out vec3 v_normal;      // world space, zero when camera-facing
 out vec3 v_world;
@@ -33,8 +52,16 @@ float splatSize(float dist) {
 }
 
 void main() {
-  vec3 c = (modelMatrix * vec4(center, 1.0)).xyz;
-  vec3 n = mat3(modelMatrix) * normal;
+  vec3 p = center;
+  vec3 n0 = normal;
+#ifdef SKINNING
+  mat4 skin = bindMatrixInverse * (skinWeight.x * boneMatrix(skinIndex.x) + skinWeight.y * boneMatrix(skinIndex.y)
+      + skinWeight.z * boneMatrix(skinIndex.z) + skinWeight.w * boneMatrix(skinIndex.w)) * bindMatrix;
+  p = (skin * vec4(center, 1.0)).xyz;
+  n0 = mat3(skin) * normal;
+#endif
+  vec3 c = (modelMatrix * vec4(p, 1.0)).xyz;
+  vec3 n = mat3(modelMatrix) * n0;
   vec3 toEye = cameraPosition - c;
   float dist = length(toEye);
   float half_size = 0.5 * u_scale * splatSize(dist);

@@ -1,0 +1,382 @@
+"""The viewer's web server: the built viewer plus exactly the assets it was given.
+
+``pointlift view`` serves
+
+- ``/`` ...                  the built viewer (``web/dist``, made by ``make setup``);
+- ``/assets/<n>/<name>``      the n-th named asset (a PLY or GLB file), or, for a folder
+                              (a PLY sequence), ``/assets/<n>/<folder>/<frame>.ply``;
+- ``/model/model.onnx``       the ``--model`` network, if any;
+- ``/scene.json``             what the viewer loads on start (assets, frames, model).
+
+Nothing else on disk is reachable: every request path is percent-decoded, any
+``..`` segment, backslash or NUL is refused, and the file it names is resolved
+(symlinks followed) and must stay inside its root. Responses carry the COOP/COEP
+headers that threaded WASM needs, exact MIME types, and honour single HTTP
+``Range`` requests (206). The server binds 127.0.0.1 unless told otherwise;
+``tls=True`` serves HTTPS with a self-signed certificate made once by the
+``openssl`` CLI and cached (WebXR on a headset over the LAN needs a secure context).
+"""
+from __future__ import annotations
+
+import email.utils
+import http.server
+import json
+import os
+import re
+import shutil
+import socket
+import ssl
+import subprocess
+import sys
+import threading
+import urllib.parse
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .errors import PointliftError, fail
+
+MIME = {
+    ".html": "text/html; charset=utf-8",
+    ".js": "text/javascript; charset=utf-8",
+    ".mjs": "text/javascript; charset=utf-8",
+    ".css": "text/css; charset=utf-8",
+    ".json": "application/json",
+    ".map": "application/json",
+    ".wasm": "application/wasm",
+    ".onnx": "application/octet-stream",
+    ".ply": "application/octet-stream",
+    ".glb": "model/gltf-binary",
+    ".gltf": "model/gltf+json",
+    ".bin": "application/octet-stream",
+    ".png": "image/png",
+    ".jpg": "image/jpeg",
+    ".jpeg": "image/jpeg",
+    ".svg": "image/svg+xml",
+    ".ico": "image/x-icon",
+    ".txt": "text/plain; charset=utf-8",
+}
+ASSET_KINDS = {".ply": "ply", ".glb": "glb"}
+CHUNK = 1 << 16
+
+
+def default_dist() -> Path:
+    """Where the built viewer lives: $POINTLIFT_WEB_DIST or the checkout's web/dist."""
+    env = os.environ.get("POINTLIFT_WEB_DIST")
+    return Path(env) if env else Path(__file__).resolve().parents[2] / "web" / "dist"
+
+
+def _natural_key(name: str):
+    """frame_2.ply before frame_10.ply."""
+    return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", name)]
+
+
+@dataclass
+class Asset:
+    """One named asset: a file, or a folder of PLY frames."""
+
+    path: Path              # resolved
+    index: int
+    kind: str               # 'ply' | 'glb' | 'sequence'
+    frames: list[str] = field(default_factory=list)  # sequence: file names inside the folder
+
+    @property
+    def url(self) -> str:
+        return f"assets/{self.index}/{urllib.parse.quote(self.path.name)}"
+
+    def describe(self) -> dict:
+        out = {"name": self.path.name, "kind": self.kind, "url": self.url}
+        if self.kind == "sequence":
+            out["frames"] = [f"{self.url}/{urllib.parse.quote(f)}" for f in self.frames]
+        else:
+            out["bytes"] = self.path.stat().st_size
+        return out
+
+
+def make_asset(path, index: int) -> Asset:
+    """Check one ASSET argument and say what it is (a PointliftError when it is none)."""
+    raw = Path(path)
+    if not raw.exists():
+        raise fail(raw, "not found")
+    real = raw.resolve()
+    if real.is_dir():
+        frames = sorted((p.name for p in real.iterdir() if p.suffix.lower() == ".ply" and p.is_file()
+                         and real in p.resolve().parents),  # no symlinks out of the folder
+                        key=_natural_key)
+        if not frames:
+            raise fail(raw, "folder holds no .ply frames")
+        return Asset(real, index, "sequence", frames)
+    kind = ASSET_KINDS.get(real.suffix.lower())
+    if kind is None:
+        raise fail(raw, "not a viewer asset (expected .ply, .glb or a folder of .ply frames)")
+    return Asset(real, index, kind)
+
+
+class Site:
+    """Maps URL paths to files; the only place that decides what is reachable."""
+
+    def __init__(self, dist, assets=(), model=None):
+        self.dist = Path(dist).resolve()
+        if not (self.dist / "index.html").is_file():
+            raise fail(dist, "the viewer is not built (run `make setup`)")
+        self.assets = [make_asset(a, i) for i, a in enumerate(assets)]
+        self.model = None
+        if model is not None:
+            m = Path(model)
+            if not m.is_file():
+                raise fail(m, "model not found")
+            if m.suffix.lower() != ".onnx":
+                raise fail(m, "not an .onnx model")
+            self.model = m.resolve()
+
+    def scene(self) -> dict:
+        return {
+            "version": 1,
+            "assets": [a.describe() for a in self.assets],
+            "model": "model/model.onnx" if self.model else None,
+        }
+
+    def resolve(self, url_path: str) -> Path | None | str:
+        """The file a URL path names, ``None`` when there is none (404), or the string
+        ``'forbidden'`` when the path tries to leave its root (403)."""
+        raw = url_path.split("?", 1)[0].split("#", 1)[0]
+        path = urllib.parse.unquote(raw)
+        if "\\" in path or "\x00" in path or not path.startswith("/"):
+            return "forbidden"
+        parts = [p for p in path.split("/") if p not in ("", ".")]
+        if ".." in parts or path.startswith("//"):
+            return "forbidden"
+        if not parts:
+            return self.dist / "index.html"
+        if parts[0] == "assets":
+            return self._asset_file(parts[1:])
+        if parts[0] == "model":
+            return self.model if (self.model and parts[1:] == ["model.onnx"]) else None
+        return self._inside(self.dist, parts)
+
+    def _asset_file(self, parts: list[str]):
+        if len(parts) < 2 or not parts[0].isdigit() or int(parts[0]) >= len(self.assets):
+            return None
+        asset = self.assets[int(parts[0])]
+        if parts[1] != asset.path.name:
+            return None
+        if asset.kind != "sequence":
+            return asset.path if len(parts) == 2 else None
+        if len(parts) != 3:
+            return None
+        found = self._inside(asset.path, parts[2:])
+        if isinstance(found, Path) and parts[2] not in asset.frames:
+            return None  # only the frames scene.json lists
+        return found
+
+    @staticmethod
+    def _inside(root: Path, parts: list[str]):
+        candidate = root.joinpath(*parts)
+        try:
+            real = candidate.resolve()
+        except (OSError, RuntimeError):
+            return None
+        if real != root and root not in real.parents:
+            return "forbidden"  # e.g. a symlink pointing out of the root
+        return real if real.is_file() else None
+
+
+def parse_range(header: str | None, size: int):
+    """(start, end) inclusive of a single ``bytes=`` range, None for no/ignored range,
+    or 'unsatisfiable'."""
+    if not header:
+        return None
+    m = re.fullmatch(r"\s*bytes\s*=\s*(\d*)\s*-\s*(\d*)\s*", header)
+    if not m or (m.group(1) == "" and m.group(2) == ""):
+        return None  # multi-range or malformed: send the whole file (allowed by RFC 9110)
+    if m.group(1) == "":
+        n = int(m.group(2))
+        if n == 0:
+            return "unsatisfiable"
+        return max(0, size - n), size - 1
+    start = int(m.group(1))
+    end = int(m.group(2)) if m.group(2) else size - 1
+    if start >= size or end < start:
+        return "unsatisfiable"
+    return start, min(end, size - 1)
+
+
+class Handler(http.server.BaseHTTPRequestHandler):
+    """GET/HEAD only; everything goes through ``Site.resolve``."""
+
+    site: Site = None  # set on the subclass made by make_server
+    verbose = False
+    server_version = "pointlift"
+    protocol_version = "HTTP/1.1"
+
+    def log_message(self, fmt, *args):  # quiet unless asked
+        if self.verbose:
+            sys.stderr.write("%s - %s\n" % (self.address_string(), fmt % args))
+
+    def _common_headers(self):
+        self.send_header("Cross-Origin-Opener-Policy", "same-origin")
+        self.send_header("Cross-Origin-Embedder-Policy", "require-corp")
+        self.send_header("Cross-Origin-Resource-Policy", "same-origin")
+        self.send_header("X-Content-Type-Options", "nosniff")
+        self.send_header("Cache-Control", "no-cache")
+
+    def _error(self, code: int, text: str):
+        body = f"{code} {text}\n".encode()
+        self.send_response(code)
+        self._common_headers()
+        self.send_header("Content-Type", "text/plain; charset=utf-8")
+        self.send_header("Content-Length", str(len(body)))
+        self.end_headers()
+        if self.command != "HEAD":
+            self.wfile.write(body)
+
+    def do_HEAD(self):
+        self.do_GET()
+
+    def do_GET(self):
+        if self.path.split("?", 1)[0] == "/scene.json":
+            body = json.dumps(self.site.scene(), indent=1).encode()
+            self.send_response(200)
+            self._common_headers()
+            self.send_header("Content-Type", MIME[".json"])
+            self.send_header("Content-Length", str(len(body)))
+            self.end_headers()
+            if self.command != "HEAD":
+                self.wfile.write(body)
+            return
+        target = self.site.resolve(self.path)
+        if target == "forbidden":
+            return self._error(403, "Forbidden")
+        if target is None:
+            return self._error(404, "Not Found")
+        self._send_file(target)
+
+    def _send_file(self, path: Path):
+        try:
+            f = open(path, "rb")
+        except OSError:
+            return self._error(404, "Not Found")
+        with f:
+            size = os.fstat(f.fileno()).st_size
+            rng = parse_range(self.headers.get("Range"), size)
+            if rng == "unsatisfiable":
+                self.send_response(416)
+                self._common_headers()
+                self.send_header("Content-Range", f"bytes */{size}")
+                self.send_header("Content-Length", "0")
+                self.end_headers()
+                return
+            start, end = rng if rng else (0, size - 1)
+            length = max(0, end - start + 1)
+            self.send_response(206 if rng else 200)
+            self._common_headers()
+            self.send_header("Content-Type", MIME.get(path.suffix.lower(), "application/octet-stream"))
+            self.send_header("Content-Length", str(length))
+            self.send_header("Accept-Ranges", "bytes")
+            self.send_header("Last-Modified", email.utils.formatdate(os.fstat(f.fileno()).st_mtime, usegmt=True))
+            if rng:
+                self.send_header("Content-Range", f"bytes {start}-{end}/{size}")
+            self.end_headers()
+            if self.command == "HEAD":
+                return
+            f.seek(start)
+            left = length
+            try:
+                while left > 0:
+                    chunk = f.read(min(CHUNK, left))
+                    if not chunk:
+                        break
+                    self.wfile.write(chunk)
+                    left -= len(chunk)
+            except (BrokenPipeError, ConnectionResetError):
+                pass  # the browser cancelled (e.g. a range probe)
+
+
+class Server(http.server.ThreadingHTTPServer):
+    daemon_threads = True
+    allow_reuse_address = True
+
+
+def make_server(site: Site, host: str = "127.0.0.1", port: int = 8080, tls: bool = False,
+                verbose: bool = False, cert_dir: Path | None = None) -> Server:
+    """A ready, bound (not yet serving) server for ``site``; port 0 picks a free one."""
+    handler = type("SiteHandler", (Handler,), {"site": site, "verbose": verbose})
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    server_cls = type("SiteServer", (Server,), {"address_family": family})
+    try:
+        server = server_cls((host, port), handler)
+    except OSError as exc:
+        raise PointliftError(f"cannot listen on {host}:{port} ({exc.strerror or exc})") from None
+    if tls:
+        cert, key = ensure_certificate(cert_dir or default_cert_dir(), host)
+        ctx = ssl.SSLContext(ssl.PROTOCOL_TLS_SERVER)
+        ctx.load_cert_chain(cert, key)
+        server.socket = ctx.wrap_socket(server.socket, server_side=True)
+    server.tls = tls
+    return server
+
+
+def default_cert_dir() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "pointlift" / "tls"
+
+
+def lan_addresses() -> list[str]:
+    """This machine's LAN IPv4 address (the one a default route uses), if any."""
+    try:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.connect(("192.0.2.1", 9))  # TEST-NET address: no packet is sent for UDP connect
+            return [s.getsockname()[0]]
+    except OSError:
+        return []
+
+
+def ensure_certificate(cert_dir: Path, host: str) -> tuple[Path, Path]:
+    """A cached self-signed certificate for localhost, this host's LAN address and ``host``."""
+    cert_dir = Path(cert_dir)
+    cert, key = cert_dir / "cert.pem", cert_dir / "key.pem"
+    names = {"DNS:localhost", "IP:127.0.0.1"} | {f"IP:{a}" for a in lan_addresses()}
+    if host not in ("0.0.0.0", "::", ""):
+        names.add(f"IP:{host}" if re.fullmatch(r"[\d.]+|[0-9a-fA-F:]+", host) else f"DNS:{host}")
+    san = ",".join(sorted(names))
+    stamp = cert_dir / "san.txt"
+    if cert.exists() and key.exists() and stamp.exists() and stamp.read_text() == san:
+        return cert, key
+    openssl = shutil.which("openssl")
+    if openssl is None:
+        raise PointliftError("--tls needs the `openssl` command (apt-get install openssl)")
+    cert_dir.mkdir(parents=True, exist_ok=True)
+    tmp_cert, tmp_key = cert_dir / "cert.pem.tmp", cert_dir / "key.pem.tmp"
+    cmd = [openssl, "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "825",
+           "-keyout", str(tmp_key), "-out", str(tmp_cert), "-subj", "/CN=pointlift viewer",
+           "-addext", f"subjectAltName={san}"]
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise PointliftError(f"openssl could not make a certificate: {done.stderr.strip().splitlines()[-1:]}")
+    os.chmod(tmp_key, 0o600)
+    os.replace(tmp_key, key)
+    os.replace(tmp_cert, cert)
+    stamp.write_text(san)
+    return cert, key
+
+
+def serve(assets=(), model=None, host="127.0.0.1", port=8080, open_browser=False, tls=False,
+          verbose=False, dist=None) -> None:
+    """Run the server until interrupted, printing the URL(s) to open."""
+    site = Site(dist or default_dist(), assets, model)
+    server = make_server(site, host, port, tls, verbose)
+    scheme = "https" if tls else "http"
+    bound = server.server_address[1]
+    shown = "127.0.0.1" if host in ("0.0.0.0", "", "::") else host
+    url = f"{scheme}://{'[' + shown + ']' if ':' in shown else shown}:{bound}/"
+    print(f"pointlift view: serving {len(site.assets)} asset(s) on {url}", flush=True)
+    if host in ("0.0.0.0", "", "::"):
+        for addr in lan_addresses():
+            print(f"pointlift view: on the LAN: {scheme}://{addr}:{bound}/", flush=True)
+    if open_browser:
+        import webbrowser
+
+        threading.Thread(target=webbrowser.open, args=(url,), daemon=True).start()
+    try:
+        server.serve_forever(poll_interval=0.2)
+    finally:
+        server.server_close()

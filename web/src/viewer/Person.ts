@@ -1,0 +1,26 @@
+/** Person: one human in the scene (a static cloud, a PLY sequence or a skinned GLB). */
+import type { Object3D } from 'three';
+
+/**
+ * splat: the splat shader on expanded quads (the default: fastest, see SplatGeometry.ts);
+ * instanced: the same shader on one instanced quad per point (render.py's draw);
+ * points: vanilla THREE.Points, for comparison.
+ */
+export type DrawMode = 'splat' | 'instanced' | 'points';
+
+export interface Person {
+  readonly name: string;
+  readonly kind: 'cloud' | 'sequence' | 'skinned';
+  /** the node added to the scene; move it to place the person */
+  readonly object: Object3D;
+  /** points of the current frame */
+  readonly points: number;
+  /** bounds of the person in its own coordinates (for framing and placement) */
+  bounds(): { min: number[]; max: number[]; center: number[] };
+  /** advance animation to `time` seconds (dt: seconds since the last frame) */
+  update(time: number, dt: number): void;
+  setMode(mode: DrawMode): void;
+  /** a new person drawing the same data (shared GPU buffers where possible) */
+  clone(): Person;
+  dispose(): void;
+}

@@ -1,0 +1,40 @@
+/** The PLY reader agrees with pointlift.assets.ply.read_ply on the files Python wrote. */
+import { describe, expect, it } from 'vitest';
+import { parsePly, PlyError, writePly } from '../../src/io/ply';
+import { mannequin } from '../../src/scene/mannequin';
+import { V, vectorFile } from './vectors';
+
+const buf = (b: Buffer) => b.buffer.slice(b.byteOffset, b.byteOffset + b.byteLength) as ArrayBuffer;
+
+describe('PLY reader', () => {
+  for (const c of V.ply) {
+    it(`reads ${c.file} as Python does`, () => {
+      const fractions: number[] = [];
+      const cloud = parsePly(buf(vectorFile(c.file)), c.file, (f) => fractions.push(f));
+      expect(cloud.count).toBe(c.count);
+      expect(Array.from(cloud.positions)).toEqual(c.positions);
+      expect(Array.from(cloud.colors)).toEqual(c.colors.map((x: number) => Math.fround(x)));
+      if (c.normals) expect(Array.from(cloud.normals as Float32Array)).toEqual(c.normals);
+      else expect(cloud.normals).toBeNull();
+      expect(fractions.at(-1)).toBe(1);
+    });
+  }
+
+  for (const c of V.ply_broken) {
+    it(`refuses ${c.file} with a one-line message naming it`, () => {
+      expect(() => parsePly(buf(vectorFile(c.file)), 'x.ply')).toThrow(PlyError);
+      try { parsePly(buf(vectorFile(c.file)), 'x.ply'); } catch (e) {
+        expect((e as Error).message.startsWith('x.ply: ')).toBe(true);
+        expect((e as Error).message).not.toContain('\n');
+      }
+    });
+  }
+
+  it('round-trips its own writer', () => {
+    const src = mannequin(500, 2);
+    const back = parsePly(writePly(src).buffer as ArrayBuffer, 'm.ply');
+    expect(back.count).toBe(500);
+    expect(Array.from(back.positions)).toEqual(Array.from(src.positions));
+    for (let i = 0; i < src.colors.length; i++) expect(Math.abs(back.colors[i] - src.colors[i])).toBeLessThanOrEqual(0.5 / 255 + 1e-7);
+  });
+});

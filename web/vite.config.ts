@@ -1,0 +1,54 @@
+/**
+ * Vite build of the viewer. Everything is bundled (nothing comes from a CDN):
+ * the GLSL is imported from the repository's ../shaders folder with `?raw`, and
+ * onnxruntime-web's WASM runtime files are copied to `dist/ort/` so the
+ * enhancement code can set `ort.env.wasm.wasmPaths = './ort/'`.
+ */
+import { readFileSync } from 'node:fs';
+import { dirname, resolve } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { defineConfig, type Plugin } from 'vite';
+
+const here = dirname(fileURLToPath(import.meta.url));
+const ORT_DIST = resolve(here, 'node_modules/onnxruntime-web/dist');
+export const ORT_FILES = [
+  'ort-wasm-simd-threaded.wasm',
+  'ort-wasm-simd-threaded.mjs',
+  'ort-wasm-simd-threaded.jsep.wasm',
+  'ort-wasm-simd-threaded.jsep.mjs',
+];
+const ISOLATION = {
+  'Cross-Origin-Opener-Policy': 'same-origin',
+  'Cross-Origin-Embedder-Policy': 'require-corp',
+};
+
+/** Ship onnxruntime-web's runtime files under ort/ (build) and serve them there (dev). */
+function ortRuntime(): Plugin {
+  return {
+    name: 'pointlift-ort-runtime',
+    generateBundle() {
+      for (const f of ORT_FILES) {
+        this.emitFile({ type: 'asset', fileName: `ort/${f}`, source: readFileSync(resolve(ORT_DIST, f)) });
+      }
+    },
+    configureServer(server) {
+      server.middlewares.use((req, res, next) => {
+        const m = req.url?.match(/\/ort\/([\w.-]+)$/);
+        if (!m || !ORT_FILES.includes(m[1])) return next();
+        res.setHeader('Content-Type', m[1].endsWith('.wasm') ? 'application/wasm' : 'text/javascript');
+        res.end(readFileSync(resolve(ORT_DIST, m[1])));
+      });
+    },
+  };
+}
+
+export default defineConfig({
+  root: here,
+  base: './',
+  plugins: [ortRuntime()],
+  server: { headers: ISOLATION, fs: { allow: [resolve(here, '..')] } },
+  preview: { headers: ISOLATION },
+  worker: { format: 'es' },
+  // 'app/', not 'assets/': the server's /assets/ holds the people it was given
+  build: { outDir: 'dist', assetsDir: 'app', target: 'es2022', chunkSizeWarningLimit: 4096, sourcemap: false },
+});
