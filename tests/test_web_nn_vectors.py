@@ -1,0 +1,74 @@
+"""The browser engines' test vectors (tests/fixtures/web_nn.py) are what the web tests
+assume: valid models, onnxruntime references that are not trivial, and between them
+every op and attribute variant the gl engine claims to run."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import onnx
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "tests" / "fixtures"))
+import web_nn  # noqa: E402
+
+OUT = REPO / ".cache" / "web-nn"
+
+
+@pytest.fixture(scope="module")
+def vectors():
+    index = web_nn.up_to_date(OUT) or web_nn.build(OUT)
+    return index, {c["name"]: onnx.load(str(OUT / c["onnx"])) for c in index["cases"]}
+
+
+def _attr(node, name, default=None):
+    for a in node.attribute:
+        if a.name == name:
+            return onnx.helper.get_attribute_value(a)
+    return default
+
+
+def test_models_are_valid_and_outputs_not_trivial(vectors):
+    index, models = vectors
+    assert {"fast", "paper", "fast_opset9", "paper_opset9"} <= set(models)
+    for case in index["cases"]:
+        onnx.checker.check_model(models[case["name"]])
+        x = np.fromfile(OUT / case["input"], np.float32).reshape(case["inputShape"])
+        y = np.fromfile(OUT / case["output"], np.float32).reshape(case["outputShape"])
+        assert np.isfinite(y).all(), case["name"]
+        assert y.shape == (1, 3, index["size"], index["size"])
+        # a gl result within 2e-3 of the reference must mean something: the net changes its input
+        assert np.abs(y - x).max() > 0.02, case["name"]
+        assert y.std() > 0.01, case["name"]
+
+
+def test_every_claimed_op_and_variant_is_covered(vectors):
+    _, models = vectors
+    nodes = [n for m in models.values() for n in m.graph.node]
+    ops = {n.op_type for n in nodes}
+    claimed = {"Conv", "Pad", "Relu", "Clip", "Add", "Sub", "Mul", "Div", "Concat", "Resize", "Upsample",
+               "DepthToSpace", "SpaceToDepth", "Sigmoid", "Tanh", "LeakyRelu", "InstanceNormalization",
+               "BatchNormalization", "Shape", "Slice", "Transpose", "Reshape", "ConstantOfShape", "Cast"}
+    assert claimed <= ops, claimed - ops
+    conv = [n for n in nodes if n.op_type == "Conv"]
+    assert any(_attr(n, "group", 1) > 1 for n in conv)
+    assert any(max(_attr(n, "dilations", [1])) > 1 for n in conv)
+    assert any(max(_attr(n, "strides", [1])) > 1 for n in conv)
+    assert {_attr(n, "mode", b"constant") for n in nodes if n.op_type == "Pad"} >= {b"reflect", b"edge", b"constant"}
+    resize = [n for n in nodes if n.op_type == "Resize"]
+    assert {_attr(n, "mode") for n in resize} >= {b"nearest", b"linear"}
+    assert {_attr(n, "coordinate_transformation_mode") for n in resize} >= {b"half_pixel", b"align_corners", b"asymmetric"}
+    assert {_attr(n, "mode", b"DCR") for n in nodes if n.op_type == "DepthToSpace"} >= {b"DCR", b"CRD"}
+    # dynamic H x W exports (shape arithmetic to fold) and static ones are both present
+    dims = [m.graph.input[0].type.tensor_type.shape.dim[2] for m in models.values()]
+    assert any(d.dim_param for d in dims) and any(d.dim_value for d in dims)
+
+
+def test_bad_models(vectors):
+    index, _ = vectors
+    bad = onnx.load(str(OUT / index["bad"]["unsupported"]))
+    assert index["bad"]["unsupportedOp"] in {n.op_type for n in bad.graph.node}
+    with pytest.raises(Exception):
+        onnx.load(str(OUT / index["bad"]["corrupt"]))

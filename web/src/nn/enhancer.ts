@@ -1,0 +1,282 @@
+/**
+ * NnEnhancer: the viewer's Enhancer (see web/src/viewer/Enhancer.ts) backed by
+ * an inference engine.
+ *
+ * Per frame and per view (one on a desktop, both eyes in XR): copy the splat
+ * image to the output, then for each crop (centre tile, the box of each visible
+ * person, or the fovea of each eye) crop → network → composite. The gl engine
+ * runs inside the frame; the ort engines are asynchronous (their input has to
+ * leave WebGL), so each view shows the latest finished result of its crops.
+ *
+ * Enhancement ms per eye: GPU time (EXT_disjoint_timer_query_webgl2) when the
+ * extension exists, else CPU time bracketed by 1-pixel read-backs (gl.finish() does not
+ * wait in Chromium).
+ */
+import type { WebGLRenderer } from 'three';
+import type { EnhanceFrame, Enhancer } from '../viewer/Enhancer';
+import { GlEngine, syncGpu } from './gl/engine';
+import type { FloatFormat, GlTensor } from './gl/tensor';
+import { decodeModel } from './onnx';
+import { OrtEngine } from './ort/engine';
+import { type CropMode, CropPasses, type CropSize, type Rect, cropRects, screenBox } from './pipeline';
+
+export type EngineChoice = 'gl' | 'ort' | 'ort-wasm' | 'ort-webgpu';
+
+export interface EnhancerOptions {
+  /** gl (default): own WebGL2 shaders; ort: onnxruntime-web, WebGPU else WASM */
+  engine?: EngineChoice;
+  crop?: CropMode;
+  /** tile edge in pixels (default: the model's `tile` metadata, else 720) */
+  tile?: number;
+  /** gl engine activation textures (default float32) */
+  precision?: FloatFormat;
+  /** world-space bounding boxes of the people in the scene, for crop 'people' */
+  people?: () => { min: number[]; max: number[] }[];
+  name?: string;
+}
+
+interface ModelInfo { tile?: number; stride?: number; arch?: string }
+
+/** A pending or finished asynchronous (ort) result of one crop. */
+interface AsyncSlot {
+  rect: Rect;
+  busy: boolean;
+  /** finished output waiting for upload, then the uploaded tensor */
+  pending: { data: Float32Array; c: number; h: number; w: number } | null;
+  result: GlTensor | null;
+  ms: number;
+}
+
+export class NnEnhancer implements Enhancer {
+  readonly name: string;
+  crop: CropMode;
+  readonly size: CropSize;
+  /** rolling enhancement ms per view (eye), for the stats overlay */
+  readonly msPerEye: number[] = [];
+  /** crops processed in the last frame */
+  cropsLastFrame = 0;
+  /** the last error of an asynchronous run, if any */
+  lastError: string | null = null;
+  private passes: CropPasses;
+  private timer: GpuTimer;
+  private slots = new Map<string, AsyncSlot>();
+
+  private constructor(
+    private gl: WebGL2RenderingContext,
+    readonly engineKind: string,
+    private glEngine: GlEngine,
+    private ort: OrtEngine | null,
+    size: CropSize,
+    private opts: EnhancerOptions,
+  ) {
+    this.size = size;
+    this.crop = opts.crop ?? 'centre';
+    this.name = `${opts.name ?? 'model'} (${engineKind})`;
+    this.passes = new CropPasses(gl);
+    this.timer = new GpuTimer(gl);
+  }
+
+  /** Decode the model, compile it for the tile (so an unsupported op fails here, with its name) and warm up. */
+  static async create(gl: WebGL2RenderingContext, bytes: ArrayBuffer | Uint8Array, meta: ModelInfo,
+    opts: EnhancerOptions = {}): Promise<NnEnhancer> {
+    const u8 = bytes instanceof Uint8Array ? bytes : new Uint8Array(bytes);
+    const model = decodeModel(u8);
+    const input = model.graph.inputs.find((i) => !model.graph.initializers.has(i.name));
+    const dims = input?.shape ?? [];
+    const fixedH = typeof dims[2] === 'number' && dims[2] > 0 ? dims[2] : 0;
+    const fixedW = typeof dims[3] === 'number' && dims[3] > 0 ? dims[3] : 0;
+    if (fixedH && fixedH !== fixedW) throw new Error(`the model's input is fixed to ${fixedH}×${fixedW}; the viewer needs square tiles`);
+    const stride = meta.stride && meta.stride > 0 ? meta.stride : 1;
+    const tile = fixedH || Math.max(stride, Math.floor((opts.tile ?? meta.tile ?? 720) / stride) * stride);
+    const size: CropSize = { tile, fixed: fixedH > 0, stride };
+    // the gl engine also does the crop/composite textures' bookkeeping for the ort engines
+    const glEngine = new GlEngine(gl, model, { precision: opts.precision });
+    const engine = opts.engine ?? 'gl';
+    let ort: OrtEngine | null = null;
+    if (engine === 'gl') {
+      glEngine.prepare(tile, tile); // compiles every pass; throws naming an unsupported op
+      const warm = glEngine.pool.acquire(3, tile, tile, glEngine.maxSize);
+      glEngine.run(warm);
+      glEngine.pool.release(warm);
+    } else {
+      const backend = engine === 'ort' ? 'auto' : engine === 'ort-webgpu' ? 'webgpu' : 'wasm';
+      ort = await OrtEngine.create(u8, { backend, warmup: [tile, tile] });
+    }
+    return new NnEnhancer(gl, ort ? ort.kind : 'gl', glEngine, ort, size, opts);
+  }
+
+  /** One line for the stats overlay: ms per eye and the engine. */
+  statsLine(): string {
+    const ms = this.msPerEye.map((m) => m.toFixed(1)).join(' / ');
+    return `enhance ${ms} ms per eye (${this.engineKind}, ${this.crop}, ${this.cropsLastFrame} crop${this.cropsLastFrame === 1 ? '' : 's'})`;
+  }
+
+  process(frame: EnhanceFrame): boolean {
+    const gl = this.gl, r = frame.renderer;
+    const src = textureOf(r, frame.input);
+    r.setRenderTarget(frame.output);
+    const outFbo = gl.getParameter(gl.FRAMEBUFFER_BINDING) as WebGLFramebuffer | null;
+    const full: Rect = { x: 0, y: 0, w: frame.output.width, h: frame.output.height };
+    const bg = frame.params.background;
+    let shown = false;
+    this.cropsLastFrame = 0;
+    try {
+      this.timer.collect(this.msPerEye);
+      this.passes.copy(src, outFbo, full);
+      frame.views.forEach((view, eye) => {
+        const vp: Rect = { x: view.viewport.x, y: view.viewport.y, w: view.viewport.z, h: view.viewport.w };
+        const cam = view.camera;
+        cam.updateMatrixWorld();
+        const rects = cropRects(this.crop, vp, this.size, {
+          projection: cam.projectionMatrix.elements,
+          boxes: this.crop === 'people' ? this.peopleBoxes(cam, vp) : undefined,
+        });
+        this.cropsLastFrame += rects.length;
+        const t = this.timer.begin(eye);
+        rects.forEach((rect, k) => {
+          if (this.ort) {
+            if (this.runAsync(`${eye}:${k}`, src, rect, vp, bg, outFbo)) shown = true;
+            return;
+          }
+          const input = this.glEngine.pool.acquire(3, rect.h, rect.w, this.glEngine.maxSize);
+          this.passes.cropInto(src, rect, vp, bg, input);
+          const out = this.glEngine.run(input);
+          this.passes.compositeInto(outFbo, out, rect, vp);
+          this.glEngine.pool.release(input);
+          shown = true;
+        });
+        this.timer.end(t, eye, this.msPerEye);
+        if (this.ort) {
+          // the asynchronous inference, not the crop read-back, is what an eye waits for
+          let ms = 0;
+          rects.forEach((_, k) => { ms += this.slots.get(`${eye}:${k}`)?.ms ?? 0; });
+          if (ms > 0) this.msPerEye[eye] = ms;
+        }
+      });
+    } finally {
+      r.resetState();
+    }
+    return shown || this.ort === null;
+  }
+
+  /** Start an ort run for this crop when none is in flight; composite its latest result. */
+  private runAsync(key: string, src: WebGLTexture, rect: Rect, vp: Rect, bg: [number, number, number],
+    outFbo: WebGLFramebuffer | null): boolean {
+    const e = this.glEngine;
+    let slot = this.slots.get(key);
+    if (slot && (slot.rect.w !== rect.w || slot.rect.h !== rect.h) && !slot.busy) {
+      if (slot.result) e.pool.release(slot.result);
+      slot = undefined;
+    }
+    if (!slot) this.slots.set(key, (slot = { rect, busy: false, pending: null, result: null, ms: 0 }));
+    if (!slot.busy) {
+      const input = e.pool.acquire(3, rect.h, rect.w, e.maxSize);
+      this.passes.cropInto(src, rect, vp, bg, input);
+      const data = e.read(input); // the cost of leaving WebGL
+      e.pool.release(input);
+      slot.busy = true;
+      const s = slot, t0 = performance.now();
+      this.ort!.run(data, rect.h, rect.w).then((y) => {
+        // uploaded by the next process() call, inside the frame (the renderer's GL state is reset there)
+        s.pending = y;
+        s.ms = performance.now() - t0;
+      }).catch((err: Error) => { this.lastError = err.message; console.error('ort enhancement failed', err); })
+        .finally(() => { s.busy = false; s.rect = rect; });
+    }
+    if (slot.pending) {
+      const y = slot.pending;
+      slot.pending = null;
+      if (slot.result) e.pool.release(slot.result);
+      slot.result = e.upload(y.data, y.c, y.h, y.w);
+    }
+    if (!slot.result) return false;
+    this.passes.compositeInto(outFbo, slot.result, slot.rect, vp);
+    return true;
+  }
+
+  private peopleBoxes(cam: EnhanceFrame['views'][number]['camera'], vp: Rect): Rect[] {
+    const boxes = this.opts.people?.() ?? [];
+    const vpM = cam.projectionMatrix.clone().multiply(cam.matrixWorldInverse).elements;
+    const out: Rect[] = [];
+    for (const b of boxes) {
+      const corners: number[][] = [];
+      for (let i = 0; i < 8; i++) corners.push([i & 1 ? b.max[0] : b.min[0], i & 2 ? b.max[1] : b.min[1], i & 4 ? b.max[2] : b.min[2]]);
+      const s = screenBox(corners, vpM, vp);
+      if (s) out.push(s);
+    }
+    return out;
+  }
+
+  setSize(): void { /* crops follow the viewports each frame; textures are pooled by size */ }
+
+  dispose(): void {
+    this.passes.dispose();
+    this.timer.dispose();
+    this.glEngine.dispose();
+    this.ort?.dispose();
+    this.slots.clear();
+  }
+}
+
+/** The WebGLTexture behind a three.js render target (uploaded on first use). */
+function textureOf(r: WebGLRenderer, target: EnhanceFrame['input']): WebGLTexture {
+  const props = r.properties.get(target.texture) as { __webglTexture?: WebGLTexture };
+  if (!props.__webglTexture) r.initRenderTarget?.(target);
+  const tex = (r.properties.get(target.texture) as { __webglTexture?: WebGLTexture }).__webglTexture;
+  if (!tex) throw new Error('the splat render target has no texture yet');
+  return tex;
+}
+
+/** Per-eye timing: GPU timer queries when available, else CPU time between GPU syncs. */
+class GpuTimer {
+  private ext: { TIME_ELAPSED_EXT: number; GPU_DISJOINT_EXT: number } | null;
+  private pending: { q: WebGLQuery; eye: number }[] = [];
+  private t0 = 0;
+
+  constructor(private gl: WebGL2RenderingContext) {
+    this.ext = gl.getExtension('EXT_disjoint_timer_query_webgl2') as GpuTimer['ext'];
+  }
+
+  begin(eye: number): WebGLQuery | null {
+    const gl = this.gl;
+    if (this.ext) {
+      const q = gl.createQuery()!;
+      gl.beginQuery(this.ext.TIME_ELAPSED_EXT, q);
+      this.pending.push({ q, eye });
+      return q;
+    }
+    syncGpu(gl); // the splats of this frame are not enhancement time
+    this.t0 = performance.now();
+    return null;
+  }
+
+  end(q: WebGLQuery | null, eye: number, out: number[]): void {
+    const gl = this.gl;
+    if (this.ext && q) { gl.endQuery(this.ext.TIME_ELAPSED_EXT); return; }
+    syncGpu(gl);
+    smooth(out, eye, performance.now() - this.t0);
+  }
+
+  /** Fold finished queries into `out` (queries finish frames later). */
+  collect(out: number[]): void {
+    if (!this.ext) return;
+    const gl = this.gl;
+    const disjoint = gl.getParameter(this.ext.GPU_DISJOINT_EXT);
+    while (this.pending.length) {
+      const { q, eye } = this.pending[0];
+      if (!gl.getQueryParameter(q, gl.QUERY_RESULT_AVAILABLE)) break;
+      if (!disjoint) smooth(out, eye, gl.getQueryParameter(q, gl.QUERY_RESULT) / 1e6);
+      gl.deleteQuery(q);
+      this.pending.shift();
+    }
+  }
+
+  dispose(): void {
+    for (const { q } of this.pending) this.gl.deleteQuery(q);
+    this.pending = [];
+  }
+}
+
+function smooth(out: number[], eye: number, ms: number): void {
+  out[eye] = out[eye] === undefined ? ms : out[eye] * 0.8 + ms * 0.2;
+}

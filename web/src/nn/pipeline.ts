@@ -1,0 +1,251 @@
+/**
+ * The enhancement pipeline's pieces: where to crop (pure geometry, unit-tested)
+ * and the two GL passes around the network — crop (splat render target →
+ * 3-channel float tensor, rows flipped to image order, outside the eye's
+ * viewport filled with the background) and composite (tensor → the output
+ * target, inside the crop ∩ viewport).
+ */
+import { VERTEX } from './gl/shaders';
+import type { GlTensor } from './gl/tensor';
+
+/** Pixel rectangle in a render target, GL convention: x, y from the bottom-left. */
+export interface Rect { x: number; y: number; w: number; h: number }
+
+export type CropMode = 'centre' | 'people' | 'fovea';
+export const CROP_MODES: CropMode[] = ['centre', 'people', 'fovea'];
+
+export interface CropSize {
+  /** tile edge the model runs at (the paper's 720) */
+  tile: number;
+  /** true when the model's input H×W is fixed: every crop is exactly tile × tile */
+  fixed: boolean;
+  /** H and W must be multiples of this (model metadata `stride`) */
+  stride: number;
+}
+
+const snapDown = (v: number, s: number) => Math.max(s, Math.floor(v / s) * s);
+const snapUp = (v: number, s: number) => Math.max(s, Math.ceil(v / s) * s);
+
+/**
+ * Crop sizes for boxes come from a few buckets (each one a compiled plan in the gl
+ * engine), so a person walking about does not compile shaders every frame.
+ */
+const BUCKETS = [32, 64, 96, 128, 192, 256, 384, 512, 768, 1024, 1536, 2048];
+function bucket(v: number, stride: number): number {
+  const b = BUCKETS.find((x) => x >= v) ?? v;
+  return snapUp(b, stride);
+}
+
+/** A w×h rect centred at (cx, cy), kept inside the viewport when it fits. */
+function centred(cx: number, cy: number, w: number, h: number, vp: Rect): Rect {
+  let x = Math.round(cx - w / 2), y = Math.round(cy - h / 2);
+  if (w <= vp.w) x = Math.min(Math.max(x, vp.x), vp.x + vp.w - w);
+  if (h <= vp.h) y = Math.min(Math.max(y, vp.y), vp.y + vp.h - h);
+  return { x, y, w, h };
+}
+
+/** The square tile for a viewport: the tile edge, or the largest stride multiple that fits when shapes are free. */
+function tileFor(vp: Rect, size: CropSize): [number, number] {
+  if (size.fixed) return [size.tile, size.tile];
+  return [snapDown(Math.min(size.tile, vp.w), size.stride), snapDown(Math.min(size.tile, vp.h), size.stride)];
+}
+
+/**
+ * Screen point where an eye looks straight ahead: the principal point of its
+ * projection (three.js column-major elements), in viewport pixels.
+ */
+export function principalPoint(projection: ArrayLike<number>, vp: Rect): [number, number] {
+  // clip of view-space (0, 0, -1): x = -e[8], y = -e[9], w = -e[11] (= 1 for a perspective)
+  const w = -projection[11] || 1;
+  const nx = -projection[8] / w, ny = -projection[9] / w;
+  return [vp.x + ((nx + 1) / 2) * vp.w, vp.y + ((ny + 1) / 2) * vp.h];
+}
+
+/**
+ * The crops of one view.
+ *  - centre: one tile in the middle of the viewport (the paper's fixed crop);
+ *  - fovea:  one tile around the eye's principal point (where it looks straight ahead);
+ *  - people: one crop per screen box (pixels, GL convention), grown by a margin and
+ *            rounded up to a size bucket; at most a tile per side (a fixed-size model gets
+ *            exactly a tile centred on the box).
+ */
+export function cropRects(mode: CropMode, vp: Rect, size: CropSize,
+  opts: { projection?: ArrayLike<number>; boxes?: Rect[]; margin?: number } = {}): Rect[] {
+  const [tw, th] = tileFor(vp, size);
+  if (mode === 'centre' || (mode === 'fovea' && !opts.projection)) {
+    return [centred(vp.x + vp.w / 2, vp.y + vp.h / 2, tw, th, vp)];
+  }
+  if (mode === 'fovea') {
+    const [cx, cy] = principalPoint(opts.projection!, vp);
+    return [centred(cx, cy, tw, th, vp)];
+  }
+  const margin = opts.margin ?? 8;
+  const out: Rect[] = [];
+  for (const b of opts.boxes ?? []) {
+    // the visible part of the box only
+    const x0 = Math.max(vp.x, b.x - margin), y0 = Math.max(vp.y, b.y - margin);
+    const x1 = Math.min(vp.x + vp.w, b.x + b.w + margin), y1 = Math.min(vp.y + vp.h, b.y + b.h + margin);
+    if (x1 - x0 < 2 || y1 - y0 < 2) continue;
+    const cx = (x0 + x1) / 2, cy = (y0 + y1) / 2;
+    if (size.fixed) { out.push(centred(cx, cy, tw, th, vp)); continue; }
+    const w = Math.min(bucket(x1 - x0, size.stride), snapDown(Math.min(size.tile, vp.w), size.stride));
+    const h = Math.min(bucket(y1 - y0, size.stride), snapDown(Math.min(size.tile, vp.h), size.stride));
+    out.push(centred(cx, cy, w, h, vp));
+  }
+  return out;
+}
+
+/** Screen box (GL pixels) of world-space points seen through a view-projection matrix; null if behind the eye. */
+export function screenBox(corners: number[][], viewProj: ArrayLike<number>, vp: Rect): Rect | null {
+  let x0 = Infinity, y0 = Infinity, x1 = -Infinity, y1 = -Infinity, any = false;
+  const m = viewProj;
+  for (const [x, y, z] of corners) {
+    const cw = m[3] * x + m[7] * y + m[11] * z + m[15];
+    if (cw <= 1e-6) continue; // behind the eye: the box is clipped by the viewport anyway
+    const cx = (m[0] * x + m[4] * y + m[8] * z + m[12]) / cw;
+    const cy = (m[1] * x + m[5] * y + m[9] * z + m[13]) / cw;
+    any = true;
+    x0 = Math.min(x0, cx); x1 = Math.max(x1, cx); y0 = Math.min(y0, cy); y1 = Math.max(y1, cy);
+  }
+  if (!any || x1 < -1 || x0 > 1 || y1 < -1 || y0 > 1) return null;
+  const px = (v: number) => vp.x + ((Math.max(-1, Math.min(1, v)) + 1) / 2) * vp.w;
+  const py = (v: number) => vp.y + ((Math.max(-1, Math.min(1, v)) + 1) / 2) * vp.h;
+  return { x: Math.floor(px(x0)), y: Math.floor(py(y0)), w: Math.ceil(px(x1) - px(x0)), h: Math.ceil(py(y1) - py(y0)) };
+}
+
+export function intersect(a: Rect, b: Rect): Rect | null {
+  const x = Math.max(a.x, b.x), y = Math.max(a.y, b.y);
+  const w = Math.min(a.x + a.w, b.x + b.w) - x, h = Math.min(a.y + a.h, b.y + b.h) - y;
+  return w > 0 && h > 0 ? { x, y, w, h } : null;
+}
+
+// ---------------------------------------------------------------------------
+// GL passes
+// ---------------------------------------------------------------------------
+
+const CROP_FS = `#version 300 es
+precision highp float;
+precision highp int;
+uniform highp sampler2D u_src;
+uniform ivec4 u_rect;     // crop in the source, GL pixels
+uniform ivec4 u_view;     // the eye's viewport
+uniform vec3 u_background;
+layout(location = 0) out vec4 o;
+void main() {
+  ivec2 p = ivec2(gl_FragCoord.xy);          // tensor texel: row 0 = top of the crop
+  ivec2 s = ivec2(u_rect.x + p.x, u_rect.y + u_rect.w - 1 - p.y);
+  bool inside = s.x >= u_view.x && s.y >= u_view.y && s.x < u_view.x + u_view.z && s.y < u_view.y + u_view.w;
+  o = vec4(inside ? texelFetch(u_src, s, 0).rgb : u_background, 0.0);
+}`;
+
+const COMPOSITE_FS = `#version 300 es
+precision highp float;
+precision highp int;
+uniform highp sampler2D u_net;
+uniform ivec4 u_rect;
+layout(location = 0) out vec4 o;
+void main() {
+  ivec2 p = ivec2(gl_FragCoord.xy);
+  ivec2 t = ivec2(p.x - u_rect.x, u_rect.y + u_rect.w - 1 - p.y);
+  o = vec4(clamp(texelFetch(u_net, t, 0).rgb, 0.0, 1.0), 1.0);
+}`;
+
+const COPY_FS = `#version 300 es
+precision highp float;
+uniform highp sampler2D u_src;
+layout(location = 0) out vec4 o;
+void main() { o = vec4(texelFetch(u_src, ivec2(gl_FragCoord.xy), 0).rgb, 1.0); }`;
+
+interface Prog { prog: WebGLProgram; loc: Record<string, WebGLUniformLocation | null> }
+
+/** Crop, composite and copy passes on raw WebGL2 (the caller restores the renderer's state). */
+export class CropPasses {
+  private vao: WebGLVertexArrayObject;
+  private crop: Prog;
+  private composite: Prog;
+  private copyP: Prog;
+
+  constructor(private gl: WebGL2RenderingContext) {
+    this.vao = gl.createVertexArray()!;
+    this.crop = this.link(CROP_FS, ['u_src', 'u_rect', 'u_view', 'u_background']);
+    this.composite = this.link(COMPOSITE_FS, ['u_net', 'u_rect']);
+    this.copyP = this.link(COPY_FS, ['u_src']);
+  }
+
+  private link(fs: string, names: string[]): Prog {
+    const gl = this.gl;
+    const sh = (type: number, src: string) => {
+      const s = gl.createShader(type)!;
+      gl.shaderSource(s, src);
+      gl.compileShader(s);
+      if (!gl.getShaderParameter(s, gl.COMPILE_STATUS)) throw new Error(`enhancer shader: ${gl.getShaderInfoLog(s)}`);
+      return s;
+    };
+    const prog = gl.createProgram()!;
+    const v = sh(gl.VERTEX_SHADER, VERTEX), f = sh(gl.FRAGMENT_SHADER, fs);
+    gl.attachShader(prog, v);
+    gl.attachShader(prog, f);
+    gl.linkProgram(prog);
+    gl.deleteShader(v);
+    gl.deleteShader(f);
+    if (!gl.getProgramParameter(prog, gl.LINK_STATUS)) throw new Error(`enhancer program: ${gl.getProgramInfoLog(prog)}`);
+    const loc: Prog['loc'] = {};
+    for (const n of names) loc[n] = gl.getUniformLocation(prog, n);
+    return { prog, loc };
+  }
+
+  private begin(fbo: WebGLFramebuffer | null, vp: Rect, p: Prog): void {
+    const gl = this.gl;
+    for (const cap of [gl.BLEND, gl.DEPTH_TEST, gl.STENCIL_TEST, gl.SCISSOR_TEST, gl.CULL_FACE]) gl.disable(cap);
+    gl.colorMask(true, true, true, true);
+    gl.bindFramebuffer(gl.FRAMEBUFFER, fbo);
+    gl.viewport(vp.x, vp.y, vp.w, vp.h);
+    gl.useProgram(p.prog);
+    gl.bindVertexArray(this.vao);
+    gl.activeTexture(gl.TEXTURE0);
+  }
+
+  private end(): void {
+    this.gl.drawArrays(this.gl.TRIANGLES, 0, 3);
+    this.gl.bindVertexArray(null);
+  }
+
+  /** The crop `rect` of `src` (clipped to `view`) into `dst`, a 3-channel tensor of rect's size. */
+  cropInto(src: WebGLTexture, rect: Rect, view: Rect, background: [number, number, number], dst: GlTensor): void {
+    const gl = this.gl, p = this.crop;
+    this.begin(dst.fbo, { x: 0, y: 0, w: dst.texW, h: dst.texH }, p);
+    gl.bindTexture(gl.TEXTURE_2D, src);
+    gl.uniform1i(p.loc.u_src, 0);
+    gl.uniform4i(p.loc.u_rect, rect.x, rect.y, rect.w, rect.h);
+    gl.uniform4i(p.loc.u_view, view.x, view.y, view.w, view.h);
+    gl.uniform3f(p.loc.u_background, ...background);
+    this.end();
+  }
+
+  /** The network output `net` (3+ channels, first group) into `fbo` over `rect` ∩ `view`. */
+  compositeInto(fbo: WebGLFramebuffer | null, net: GlTensor, rect: Rect, view: Rect): void {
+    const clip = intersect(rect, view);
+    if (!clip) return;
+    const gl = this.gl, p = this.composite;
+    this.begin(fbo, clip, p);
+    gl.bindTexture(gl.TEXTURE_2D, net.tex);
+    gl.uniform1i(p.loc.u_net, 0);
+    gl.uniform4i(p.loc.u_rect, rect.x, rect.y, rect.w, rect.h);
+    this.end();
+  }
+
+  /** Copy `src` into `fbo` over `view` pixel for pixel. */
+  copy(src: WebGLTexture, fbo: WebGLFramebuffer | null, view: Rect): void {
+    const gl = this.gl, p = this.copyP;
+    this.begin(fbo, view, p);
+    gl.bindTexture(gl.TEXTURE_2D, src);
+    gl.uniform1i(p.loc.u_src, 0);
+    this.end();
+  }
+
+  dispose(): void {
+    const gl = this.gl;
+    for (const p of [this.crop, this.composite, this.copyP]) gl.deleteProgram(p.prog);
+    gl.deleteVertexArray(this.vao);
+  }
+}

@@ -1,0 +1,152 @@
+/**
+ * Enhancement inside the real viewer (`pointlift view --model`, built web/dist):
+ * the network changes exactly the centre tile, switches off live, runs in both
+ * eyes of an emulated Quest 3 session, and a model the gl engine cannot run (or
+ * a corrupt file) gives a message while the viewer keeps rendering splats.
+ */
+import { afterAll, beforeAll, describe, expect, it } from 'vitest';
+import { writePly } from '../../src/io/ply';
+import { mannequin } from '../../src/scene/mannequin';
+import { type Pixels, type ViewerHandle, cleanupTmp, decodePixels, foreground, openViewer, writeTmp } from './harness';
+import { FIXTURES, fixtures } from './nn-helpers';
+
+let ply: string;
+const model = (file: string) => `${FIXTURES}/${file}`;
+const CAMERA = { eye: [0, 0.9, 2.2] as [number, number, number], target: [0, 0.9, 0] as [number, number, number], fov: 50 };
+
+/** Pixels (x, y; row 0 = top) where a and b differ by more than `tol` in any channel. */
+function changed(a: Pixels, b: Pixels, tol = 2, region?: { x0: number; x1: number; y0: number; y1: number }) {
+  let inside = 0, outside = 0;
+  for (let y = 0; y < a.height; y++) {
+    for (let x = 0; x < a.width; x++) {
+      const o = 4 * (y * a.width + x);
+      const d = Math.max(Math.abs(a.data[o] - b.data[o]), Math.abs(a.data[o + 1] - b.data[o + 1]), Math.abs(a.data[o + 2] - b.data[o + 2]));
+      if (d <= tol) continue;
+      if (!region || (x >= region.x0 && x < region.x1 && y >= region.y0 && y < region.y1)) inside++;
+      else outside++;
+    }
+  }
+  return { inside, outside };
+}
+
+beforeAll(() => {
+  fixtures();
+  ply = writeTmp('person.ply', writePly(mannequin(8000, 7)));
+});
+afterAll(() => cleanupTmp());
+
+describe('enhancement in the viewer (gl engine, fast network)', () => {
+  let v: ViewerHandle;
+  beforeAll(async () => {
+    v = await openViewer({ assets: [ply], model: model('fast_visible.onnx'), query: { size: '128x128', shadows: '0' } });
+    await v.page.evaluate((c) => window.pointlift.setCamera(c), CAMERA);
+  });
+  afterAll(async () => { await v?.close(); });
+
+  it('enhances the centre tile only, and switches off live', async () => {
+    const name = await v.page.evaluate(() => window.pointlift.viewer.getEnhancer()?.name ?? null);
+    expect(name).toMatch(/ \(gl\)$/);
+    const on = await v.pixels();
+    await v.page.evaluate(() => window.pointlift.setEnhancement(false));
+    const off = await v.pixels();
+    await v.page.evaluate(() => window.pointlift.setEnhancement(true));
+    const again = await v.pixels();
+    expect(foreground(off).count).toBeGreaterThan(200); // the person is there
+    // the model's tile is 64: the crop is the 64×64 centre of the 128×128 frame
+    const d = changed(on, off, 2, { x0: 32, x1: 96, y0: 32, y1: 96 });
+    expect(d.inside).toBeGreaterThan(200);
+    expect(d.outside).toBe(0);
+    expect(changed(on, again).inside).toBe(0); // deterministic frame to frame
+    const line = await v.page.evaluate(() => (window.pointlift.viewer.getEnhancer() as unknown as { statsLine(): string }).statsLine());
+    expect(line).toMatch(/enhance \d+\.\d ms per eye \(gl, centre, 1 crop\)/);
+    // the live stats overlay shows it
+    await v.page.waitForFunction(() => document.getElementById('stats')?.textContent?.includes('ms per eye (gl'), null, { timeout: 10_000 });
+    expect(v.errors).toEqual([]);
+  });
+
+  it('crops around the person in people mode', async () => {
+    await v.page.evaluate(() => { (window.pointlift.viewer.getEnhancer() as unknown as { crop: string }).crop = 'people'; });
+    const on = await v.pixels();
+    await v.page.evaluate(() => window.pointlift.setEnhancement(false));
+    const off = await v.pixels();
+    await v.page.evaluate(() => window.pointlift.setEnhancement(true));
+    const fg = foreground(off).box!;
+    const d = changed(on, off);
+    expect(d.inside).toBeGreaterThan(200);
+    // the changed pixels lie around the person (a fixed-size model gets a tile centred on its box)
+    const cx = (fg.minX + fg.maxX) / 2, cy = (fg.minY + fg.maxY) / 2;
+    const box = { x0: Math.round(cx - 40), x1: Math.round(cx + 40), y0: Math.round(cy - 40), y1: Math.round(cy + 40) };
+    expect(changed(on, off, 2, box).outside).toBe(0);
+    expect(v.errors).toEqual([]);
+  });
+});
+
+describe('enhancement in the viewer with onnxruntime-web (wasm)', () => {
+  let v: ViewerHandle;
+  beforeAll(async () => {
+    v = await openViewer({ assets: [ply], model: model('fast_visible.onnx'), query: { size: '128x128', shadows: '0', engine: 'ort-wasm' } });
+    await v.page.evaluate((c) => window.pointlift.setCamera(c), CAMERA);
+  });
+  afterAll(async () => { await v?.close(); });
+
+  it('composites the asynchronous result into the centre tile', async () => {
+    const name = await v.page.evaluate(() => window.pointlift.viewer.getEnhancer()?.name ?? null);
+    expect(name).toMatch(/\(ort-wasm\)$/);
+    await v.page.evaluate(() => window.pointlift.setEnhancement(false));
+    const off = await v.pixels();
+    await v.page.evaluate(() => window.pointlift.setEnhancement(true));
+    await v.pixels(); // starts a run on this frame's crop
+    await v.page.waitForFunction(() => (window.pointlift.viewer.getEnhancer() as unknown as { msPerEye: number[] }).msPerEye[0] > 0,
+      null, { timeout: 30_000 });
+    const on = await v.pixels();
+    const d = changed(on, off, 2, { x0: 32, x1: 96, y0: 32, y1: 96 });
+    expect(d.inside).toBeGreaterThan(200);
+    expect(d.outside).toBe(0);
+    expect(v.errors).toEqual([]);
+  });
+});
+
+describe('enhancement in an emulated VR session', () => {
+  let v: ViewerHandle;
+  beforeAll(async () => {
+    v = await openViewer({ assets: [ply], model: model('fast_visible.onnx'), query: { size: '128x128', shadows: '0', 'xr-emulator': 'quest3', tile: '64' } });
+  });
+  afterAll(async () => { await v?.close(); });
+
+  it('enhances both eyes', async () => {
+    await v.page.click('#enter-vr');
+    await v.page.waitForFunction(() => window.pointlift.state().xr, null, { timeout: 30_000 });
+    const read = async () => decodePixels(await v.page.evaluate(() => window.pointlift.readXRPixels()));
+    const on = await read();
+    await v.page.evaluate(() => window.pointlift.setEnhancement(false));
+    const off = await read();
+    const half = on.width / 2;
+    const left = changed(on, off, 2, { x0: 0, x1: half, y0: 0, y1: on.height });
+    const right = changed(on, off, 2, { x0: half, x1: on.width, y0: 0, y1: on.height });
+    expect(left.inside).toBeGreaterThan(200);   // left eye changed…
+    expect(right.inside).toBeGreaterThan(200);  // …and the right eye
+    const ms = await v.page.evaluate(() => (window.pointlift.viewer.getEnhancer() as unknown as { msPerEye: number[] }).msPerEye);
+    expect(ms.length).toBe(2);
+    expect(v.errors).toEqual([]);
+  });
+});
+
+describe('models the viewer cannot enhance with', () => {
+  for (const [what, file, message] of [
+    ['an unsupported op', 'bad_unsupported.onnx', /Softmax/],
+    ['a corrupt file', 'bad_corrupt.onnx', /ONNX|protobuf|truncated|model/i],
+  ] as const) {
+    it(`${what}: a message, and the splats keep rendering`, async () => {
+      const v = await openViewer({ assets: [ply], model: model(file), query: { size: '96x96', shadows: '0' } });
+      try {
+        const state = await v.page.evaluate(() => window.pointlift.state());
+        expect(state.errors.join('\n')).toMatch(message);
+        expect(await v.page.evaluate(() => window.pointlift.viewer.getEnhancer())).toBeNull();
+        await v.page.evaluate((c) => window.pointlift.setCamera(c), CAMERA);
+        expect(foreground(await v.pixels()).count).toBeGreaterThan(100);
+      } finally {
+        await v.close();
+      }
+    });
+  }
+});
