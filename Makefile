@@ -2,7 +2,7 @@
 SHELL := /bin/bash
 PY    := .venv/bin/python
 PIP   := .venv/bin/pip
-APT_PKGS := libegl1 libgl1-mesa-dri libegl-mesa0 libgbm1 chromium chromium-driver
+APT_PKGS := libegl1 libgl1-mesa-dri libegl-mesa0 libgbm1 chromium chromium-driver openssl
 export ANNY_CACHE_DIR ?= $(CURDIR)/.cache/anny
 export PYTHONDONTWRITEBYTECODE := 1
 
@@ -22,6 +22,10 @@ setup-system: .cache/system.stamp
 	  if [ "$$(id -u)" = 0 ]; then apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q $$missing; \
 	  else echo "please install (as root): apt-get install $$missing" >&2; exit 1; fi; \
 	fi
+	@python3 -c 'import sys, venv; assert sys.version_info >= (3, 10)' 2>/dev/null || \
+	  { echo "please install Python >= 3.10 with venv (Debian: apt-get install python3 python3-venv)" >&2; exit 1; }
+	@node -e 'const [a,b]=process.versions.node.split(".").map(Number); process.exit(a>22||(a==22&&b>=12)||(a==20&&b>=19)?0:1)' 2>/dev/null || \
+	  { echo "please install Node.js 20.19+ or 22.12+ with npm (https://nodejs.org; Vite 8 needs it)" >&2; exit 1; }
 	@touch $@
 
 setup-py: .venv/.stamp
