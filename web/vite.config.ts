@@ -1,19 +1,21 @@
 /**
  * Vite build of the viewer. Everything is bundled (nothing comes from a CDN):
  * the GLSL is imported from the repository's ../shaders folder with `?raw`, and
- * onnxruntime-web's WASM runtime files are copied to `dist/ort/` so the
- * enhancement code can set `ort.env.wasm.wasmPaths = './ort/'`.
+ * onnxruntime-web's WASM runtime files are copied to `dist/ort/` and the
+ * enhancement code sets `ort.env.wasm.wasmPaths = './ort/'`. The
+ * `onnxruntime-web-use-extern-wasm` condition picks the ort build that loads its
+ * runtime from there instead of bundling a second 28 MB copy into `dist/app/`.
  */
 import { readFileSync } from 'node:fs';
 import { dirname, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
-import { defineConfig, type Plugin } from 'vite';
+import { defaultClientConditions, defineConfig, type Plugin } from 'vite';
 
 const here = dirname(fileURLToPath(import.meta.url));
 const ORT_DIST = resolve(here, 'node_modules/onnxruntime-web/dist');
+// the runtime onnxruntime-web's default entry (WebGPU + WASM) loads; its plain-WASM
+// twin (ort-wasm-simd-threaded.{wasm,mjs}) is only for 'onnxruntime-web/wasm'
 export const ORT_FILES = [
-  'ort-wasm-simd-threaded.wasm',
-  'ort-wasm-simd-threaded.mjs',
   'ort-wasm-simd-threaded.jsep.wasm',
   'ort-wasm-simd-threaded.jsep.mjs',
 ];
@@ -46,6 +48,7 @@ export default defineConfig({
   root: here,
   base: './',
   plugins: [ortRuntime()],
+  resolve: { conditions: ['onnxruntime-web-use-extern-wasm', ...defaultClientConditions] },
   server: { headers: ISOLATION, fs: { allow: [resolve(here, '..')] } },
   preview: { headers: ISOLATION },
   worker: { format: 'es' },

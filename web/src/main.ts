@@ -9,6 +9,7 @@
  *   ?gui=0              no lil-gui panel
  *   ?glb-points=N       points sampled on each skinned GLB human (default 20000)
  *   ?calibrate=1        judged size calibration (src/calibrate): adjust, confirm, save SplatParams
+ *                       (also the GUI's "calibrate size" button)
  */
 import { TestApi } from './api/TestApi';
 import { SceneLoader, type SceneJson } from './scene/SceneLoader';
@@ -65,16 +66,25 @@ async function main() {
   if (scene.model) await models.loadUrl(scene.model);
   await loader.load(scene, { count });
   frameScene(viewer);
+  let gui: { refresh(): void } | null = null;
+  // one calibration at a time: opening it again starts it over
+  let stopCalibration: (() => void) | null = null;
+  const calibrate = async () => {
+    const { startCalibration } = await import('./calibrate/viewerHost');
+    stopCalibration?.();
+    const { calibration, stop } = startCalibration(viewer);
+    const off = calibration.onChange(() => { if (calibration.state === 'done') gui?.refresh(); });
+    stopCalibration = () => { off(); stop(); };
+    api.calibration = calibration;
+    calibration.start();
+  };
   if (q.get('gui') !== '0') {
     const { Gui } = await import('./ui/Gui');
-    new Gui(viewer, loader, models, messages);
+    gui = new Gui(viewer, loader, models, messages, () => void calibrate());
   }
   const { SequencePlayer } = await import('./ui/SequencePlayer');
   new SequencePlayer(loader);
-  if (q.get('calibrate')) {
-    const { startCalibration } = await import('./calibrate/viewerHost');
-    startCalibration(viewer).calibration.start();
-  }
+  if (q.get('calibrate')) await calibrate();
   api._setReady();
 }
 

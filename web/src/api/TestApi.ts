@@ -4,6 +4,7 @@
  * Everything takes and returns plain JSON (pixels as base64) so Playwright's
  * page.evaluate can call it. See web/README.md for the full list.
  */
+import type { Calibration } from '../calibrate/calibration';
 import type { CameraSpec } from '../camera/cameras';
 import { readMetadata, splatParamsOf } from '../model/metadata';
 import { mannequin } from '../scene/mannequin';
@@ -29,6 +30,8 @@ function b64(px: Pixels): PixelsJson {
 
 export class TestApi {
   ready = false;
+  /** the judged size calibration, once opened (?calibrate=1 or the GUI's "calibrate size") */
+  calibration: Calibration | null = null;
   /** set once the first scene (scene.json or the synthetic person) is on screen */
   readonly whenReady: Promise<void>;
   private markReady!: () => void;

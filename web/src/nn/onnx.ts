@@ -439,27 +439,3 @@ export function decodeModel(bytes: ArrayBuffer | Uint8Array): Model {
 export function readMetadataProps(bytes: ArrayBuffer | Uint8Array): Map<string, string> {
   return readModelProto(bytes, false).metadata;
 }
-
-/** Keys whose values are JSON (mirrors JSON_KEYS in src/pointlift/model_meta.py). */
-const JSON_KEYS = new Set(['pointlift.splat', 'pointlift.input_points', 'pointlift.eval', 'pointlift.training']);
-const INT_KEYS = new Set(['pointlift.stride', 'pointlift.tile']);
-
-/**
- * The `pointlift.*` metadata of a model as short keys ('arch', 'tile', 'splat', …),
- * JSON values decoded and ints parsed, like read_metadata() in model_meta.py.
- */
-export function readMetadata(bytes: ArrayBuffer | Uint8Array): Record<string, unknown> {
-  const out: Record<string, unknown> = {};
-  for (const [key, value] of readMetadataProps(bytes)) {
-    if (!key.startsWith('pointlift.')) continue;
-    const short = key.slice('pointlift.'.length);
-    if (JSON_KEYS.has(key)) {
-      try { out[short] = JSON.parse(value); } catch { throw new OnnxError(`model metadata ${key} is not valid JSON`); }
-    } else if (INT_KEYS.has(key)) {
-      const n = Number.parseInt(value, 10);
-      if (!Number.isFinite(n)) throw new OnnxError(`model metadata ${key} is not an integer: ${value}`);
-      out[short] = n;
-    } else out[short] = value;
-  }
-  return out;
-}

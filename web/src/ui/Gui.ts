@@ -1,4 +1,4 @@
-/** Gui: the lil-gui panel (people, network, size law, lighting, enhancement, stats). */
+/** Gui: the lil-gui panel (people, network, size law, lighting, enhancement, size calibration, stats). */
 import GUI from 'lil-gui';
 import type { ModelManager } from '../model/ModelManager';
 import type { SceneLoader } from '../scene/SceneLoader';
@@ -9,7 +9,8 @@ import type { Viewer } from '../viewer/Viewer';
 export class Gui {
   readonly gui = new GUI({ title: 'pointlift' });
 
-  constructor(viewer: Viewer, loader: SceneLoader, models: ModelManager, messages: Messages) {
+  /** `calibrate` opens the judged size calibration (src/calibrate), as `?calibrate=1` does. */
+  constructor(viewer: Viewer, loader: SceneLoader, models: ModelManager, messages: Messages, calibrate?: () => void) {
     const g = this.gui;
     const pick = (accept: string, then: (f: File) => void) => {
       const input = document.createElement('input');
@@ -85,6 +86,13 @@ export class Gui {
       });
     }
 
+    if (calibrate) {
+      g.add({ calibrate: () => {
+        // the button keeps focus otherwise, and Enter/Space (confirm) would press it again
+        (document.activeElement as HTMLElement | null)?.blur();
+        calibrate();
+      } }, 'calibrate').name('calibrate size');
+    }
     const stats = document.getElementById('stats');
     g.add(state, 'stats').name('stats overlay').onChange((v: boolean) => { if (stats) stats.style.visibility = v ? 'visible' : 'hidden'; });
     law.close();

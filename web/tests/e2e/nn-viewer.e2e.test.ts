@@ -104,6 +104,16 @@ describe('enhancement in the viewer with onnxruntime-web (wasm)', () => {
     expect(d.outside).toBe(0);
     expect(v.errors).toEqual([]);
   });
+
+  it('runs threaded WASM from the one runtime copy under ort/', async () => {
+    const { isolated, urls } = await v.page.evaluate(() => ({
+      isolated: globalThis.crossOriginIsolated,
+      urls: performance.getEntriesByType('resource').map((e) => new URL(e.name).pathname).filter((p) => p.includes('ort-wasm')),
+    }));
+    expect(isolated).toBe(true); // COOP/COEP from the server: ort runs with threads
+    expect(urls).toContain('/ort/ort-wasm-simd-threaded.jsep.wasm');
+    expect(urls.every((p) => p.startsWith('/ort/'))).toBe(true);
+  });
 });
 
 describe('enhancement in an emulated VR session', () => {

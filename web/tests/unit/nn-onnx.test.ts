@@ -8,7 +8,8 @@ import { readFileSync } from 'node:fs';
 import { resolve } from 'node:path';
 import { beforeAll, describe, expect, it } from 'vitest';
 import { UnsupportedOpError, planGraph } from '../../src/nn/graph';
-import { OnnxError, decodeModel, readMetadata, readMetadataProps } from '../../src/nn/onnx';
+import { OnnxError, decodeModel, readMetadataProps } from '../../src/nn/onnx';
+import { readMetadata } from '../../src/model/metadata';
 import { FIXTURES, type Index, fixtures } from '../e2e/nn-helpers';
 
 let index: Index;
