@@ -1,0 +1,99 @@
+"""paper vs fast: latency at 720x720 (onnxruntime CPU and torch), MACs, params, and
+training steps per second — measured interleaved in one run, reported as ratios."""
+from __future__ import annotations
+
+import os
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from pointlift.export import export_model
+from pointlift.nn.arch import build, count_macs, count_params
+from pointlift.nn.losses import Loss
+
+SIZE = 720
+QUICK = os.environ.get("POINTLIFT_BENCH_QUICK") == "1"
+
+
+def _time(fn, reps):
+    out = []
+    for _ in range(reps):
+        t = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t)
+    return out
+
+
+def run() -> dict:
+    import onnxruntime as ort
+
+    reps = 3 if QUICK else 10
+    archs = ("paper", "fast")
+    torch.manual_seed(0)
+    nets = {a: build(a).eval() for a in archs}
+    x = np.random.default_rng(0).random((1, 3, SIZE, SIZE), dtype=np.float32)
+    xt = torch.from_numpy(x)
+    sessions = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for a in archs:
+            path = Path(tmp) / f"{a}.onnx"
+            export_model(nets[a], path, {"tile": SIZE, "splat": {}, "input_points": {}, "eval": {}, "training": {}})
+            sessions[a] = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+    ort_ms = {a: [] for a in archs}
+    torch_ms = {a: [] for a in archs}
+    for a in archs:  # warm-up
+        sessions[a].run(None, {"input": x})
+    with torch.no_grad():
+        for _ in range(reps):  # interleaved: both see the same machine load
+            for a in archs:
+                ort_ms[a] += _time(lambda: sessions[a].run(None, {"input": x}), 1)
+                torch_ms[a] += _time(lambda: nets[a](xt), 1)
+
+    # training steps per second (CPU, batch 4 of 128^2 crops, default loss)
+    loss_fn = Loss("stlpips_alex+l1")
+    steps_s = {}
+    g = torch.Generator().manual_seed(0)
+    xb, yb = torch.rand(4, 3, 128, 128, generator=g), torch.rand(4, 3, 128, 128, generator=g)
+    for a in archs:
+        net = build(a).train()
+        opt = torch.optim.Adam(net.parameters(), 1e-3)
+
+        def step():
+            loss, _ = loss_fn(net(xb), yb)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+
+        step()
+        steps_s[a] = 1.0 / statistics.median(_time(step, 2 if QUICK else 5))
+
+    med = {a: statistics.median(ort_ms[a]) * 1e3 for a in archs}
+    tmed = {a: statistics.median(torch_ms[a]) * 1e3 for a in archs}
+    rows = []
+    for a in archs:
+        rows.append({
+            "arch": a, "params": count_params(nets[a]), "GMAC @720²": round(count_macs(nets[a], SIZE, SIZE) / 1e9, 3),
+            "onnxruntime ms": round(med[a], 1), "speed-up vs paper (ort)": round(med["paper"] / med[a], 1),
+            "torch ms": round(tmed[a], 1), "speed-up vs paper (torch)": round(tmed["paper"] / tmed[a], 1),
+            "train steps/s (4×128², CPU)": round(steps_s[a], 2),
+        })
+    return {
+        "name": "nn_latency",
+        "title": f"Enhancement network latency at {SIZE}×{SIZE}: paper (Table 1) vs fast",
+        "rows": rows,
+        "notes": [
+            f"median of {reps} interleaved single-image runs, NCHW float32, onnxruntime {ort.__version__} "
+            f"CPUExecutionProvider (default threads) and torch {torch.__version__} eager, on {os.cpu_count()} CPUs",
+            "training steps/s: Adam step with the stlpips_alex+l1 loss on a batch of 4 random 128² crops",
+        ],
+    }
+
+
+if __name__ == "__main__":
+    import json
+
+    print(json.dumps(run(), indent=1))

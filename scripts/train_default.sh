@@ -1,0 +1,119 @@
+#!/usr/bin/env bash
+# The default model, data to model card, in one script:
+#   generate pairs from ../shared/data/humans -> train fast -> eval on held-out people
+#   -> export models/default/model.onnx -> models/default/MODEL_CARD.md
+#
+# Holds out one MakeHuman person and one anny body (VAL_SUBJECTS). The same script
+# makes a modest run on CPU and the full run on a CUDA machine (sizes below); every
+# size can be set from the environment, e.g.
+#   STEPS=200 SIZE=128 VIEWS=4 scripts/train_default.sh        # quick look
+#   TINY=1 OUT=/tmp/m scripts/train_default.sh                  # end-to-end smoke run
+#   NPROC=4 scripts/train_default.sh                            # 4 GPUs (torchrun, DDP)
+# Re-running resumes: generation resumes its dataset, training resumes its run.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PL=${PL:-.venv/bin/pointlift}
+PY=${PY:-.venv/bin/python}
+HUMANS=${POINTLIFT_HUMANS:-$(cd .. && pwd)/shared/data/humans}
+OUT=${OUT:-models/default}
+WORK=${WORK:-.cache/train_default}
+VAL_SUBJECTS=${VAL_SUBJECTS:-f_old_caucasian_slim,anny_child}
+LOSS=${LOSS:-stlpips_alex+l1:1.0}
+SEED=${SEED:-0}
+
+if $PY -c 'import torch,sys; sys.exit(0 if torch.cuda.is_available() else 1)'; then
+  HW=cuda; : "${SIZE:=720}" "${VIEWS:=500}" "${STEPS:=60000}" "${BATCH:=16}" "${CROP:=256}" "${LR:=5e-4}"
+else
+  HW=cpu;  : "${SIZE:=256}" "${VIEWS:=25}" "${STEPS:=3000}" "${BATCH:=8}" "${CROP:=128}" "${LR:=1e-3}"
+fi
+if [ "${TINY:-0}" = 1 ]; then  # a few minutes end to end: proves the pipeline, not the model
+  SIZE=64 VIEWS=1 STEPS=4 BATCH=2 CROP=32
+  SUBJECTS=${SUBJECTS:-"$HUMANS/makehuman/f_old_caucasian_slim $HUMANS/makehuman/f_young_asian $HUMANS/anny/anny_child.glb $HUMANS/anny/anny_f_young_caucasian.glb"}
+fi
+# all MakeHuman people (folders) and all anny bodies (.glb)
+SUBJECTS=${SUBJECTS:-"$(ls -d "$HUMANS"/makehuman/*/ | sed 's:/$::' | tr '\n' ' ') $(ls "$HUMANS"/anny/*.glb | tr '\n' ' ')"}
+DATA=$WORK/pairs_${SIZE}_${VIEWS}
+RUN=$WORK/run_fast_${SIZE}_${STEPS}
+SAVE_EVERY=${SAVE_EVERY:-$(( STEPS / 20 > 0 ? STEPS / 20 : 1 ))}
+mkdir -p "$WORK" "$OUT"
+T0=$(date +%s)
+
+# 1. pairs (resumes; byte-identical for the same arguments)
+GEN="$PL generate $SUBJECTS --out $DATA --views-per-depth $VIEWS --size $SIZE --seed $SEED --workers ${GEN_WORKERS:-1}"
+echo "+ $GEN"; $GEN
+T1=$(date +%s)
+
+# 2. train (resumes an existing run)
+TRAIN_ARGS="$DATA --out $RUN --arch fast --loss $LOSS --steps $STEPS --batch $BATCH --crop $CROP --lr $LR --val-subjects $VAL_SUBJECTS --save-every $SAVE_EVERY --seed $SEED"
+[ -f "$RUN/last.pt" ] && TRAIN_ARGS="$TRAIN_ARGS --resume"
+if [ "${NPROC:-1}" -gt 1 ]; then
+  TRAIN="$PY -m torch.distributed.run --standalone --nproc_per_node $NPROC -m pointlift.cli train $TRAIN_ARGS"
+else
+  TRAIN="$PL train $TRAIN_ARGS"
+fi
+echo "+ $TRAIN"; $TRAIN
+T2=$(date +%s)
+
+# 3. evaluate the exported ONNX on the held-out people, 4. export with the figures
+EVAL="$PL eval $DATA --model $RUN --no-progress"
+echo "+ $EVAL"; $EVAL >/dev/null
+EXPORT="$PL export $RUN --out $OUT/model.onnx"
+echo "+ $EXPORT"; $EXPORT
+cp "$RUN/grid.png" "$OUT/eval_grid.png"
+cp "$RUN/loss.png" "$OUT/loss.png"
+T3=$(date +%s)
+
+# 5. model card
+GEN="$GEN" TRAIN="$TRAIN" EVAL="$EVAL" EXPORT="$EXPORT" RUN="$RUN" OUT="$OUT" DATA="$DATA" HW="$HW" \
+T_GEN=$((T1 - T0)) T_TRAIN=$((T2 - T1)) T_EVAL=$((T3 - T2)) $PY - <<'EOF'
+import json, os
+from pathlib import Path
+from pointlift.data.manifest import Manifest
+e = os.environ
+run, out = Path(e["RUN"]), Path(e["OUT"])
+info = json.loads((run / "run.json").read_text())
+man = Manifest.load(e["DATA"])
+ev = json.loads((run / "eval.json").read_text())
+t = ev["table"]
+ratio = t["ratio"]["all"]
+card = f"""# pointlift default model (`model.onnx`)
+
+Architecture **{info['arch']}** ({info['params']:,} parameters, stride 8), input/output NCHW float32 RGB in [0, 1],
+trained by `pointlift train` on splat/target pairs rendered by `pointlift generate` with the project's splat shader.
+
+## Result on held-out people ({', '.join(ev['subjects'])}; {ev['views']} views, onnxruntime)
+
+ST-LPIPS (alex) of the model is **{ratio['stlpips_alex']:.2f}×** the raw input's; 1-SSIM **{ratio['ssim']:.2f}×**; L1 **{ratio['l1']:.2f}×**.
+ST-LPIPS is the shift-tolerant LPIPS of `stlpips-pytorch` (BAPPS-trained trunks), not ImageNet LPIPS.
+
+{(run / 'eval.md').read_text()}
+![input | output | target](eval_grid.png)
+
+## Data
+- dataset: `{e['DATA']}` — {len(man.views)} views at {man.size[0]}×{man.size[1]}, depths {sorted({v.depth for v in man.views})} m, seed {man.seed}
+- subjects ({len(man.subjects)}): {', '.join(s.name for s in man.subjects)}
+- training subjects: {', '.join(info['train_subjects'])}
+- held out (validation and evaluation): {', '.join(info['val_subjects'])}
+- input density: {json.dumps(man.input_points)}; splat parameters are in the model metadata (`pointlift.splat`)
+- sources and licences: see ../shared/data/humans/README.md (CC0 / CC-BY); the pairs themselves are not shipped
+
+## Training
+- loss `{info['loss']}`, Adam lr {info['lr']}, batch {info['batch']} × {info['world_size']} process(es), crops {info['crop']} px
+- {info['step']} steps ({info['epochs']} epochs over {info['train_views']} training views); best validation step {info['best_step']} (ST-LPIPS {info['best_val']:.4f} vs input {info['val_baseline']:.4f})
+- hardware: {info['hardware']} ({e['HW']})
+- wall time: generation {int(e['T_GEN'])} s, training {int(e['T_TRAIN'])} s (this invocation; {info['wall_s']:.0f} s of training steps in total), evaluation + export {int(e['T_EVAL'])} s
+
+## Exact commands
+```
+{e['GEN']}
+{e['TRAIN']}
+{e['EVAL']}
+{e['EXPORT']}
+```
+(all from `scripts/train_default.sh`; torch {info['torch']})
+"""
+tmp = out / "MODEL_CARD.md.tmp"
+tmp.write_text(card)
+os.replace(tmp, out / "MODEL_CARD.md")
+print(f"wrote {out}/model.onnx and {out}/MODEL_CARD.md")
+EOF

@@ -1,0 +1,185 @@
+"""torch Datasets over a pointlift dataset folder (contract 3, ``manifest.json``).
+
+``PairDataset`` gives whole views (input, target, mask as float tensors, plus the
+view record); ``CropStream`` gives the training crops. Training order and
+crops are pure functions of (seed, global sample position): position ``k`` is
+view ``perm_e[k mod N]`` of the seeded permutation of epoch ``e = k // N``, cut
+at a crop drawn from a generator seeded by (seed, k). So a resumed run sees
+exactly the samples an uninterrupted one would, and ``StepSampler`` shards
+each global batch across DDP ranks (rank r takes its slice) without any RNG
+state to carry.
+"""
+from __future__ import annotations
+
+import numpy as np
+import torch
+from PIL import Image
+
+from ..errors import fail
+from .manifest import Manifest
+
+PERSON_BIAS = 0.85
+"""Probability that a crop is centred on a person pixel (from the mask) rather than anywhere."""
+
+
+def load_rgb(path) -> torch.Tensor:
+    """PNG -> float32 CHW RGB in [0, 1]."""
+    try:
+        with Image.open(path) as im:
+            arr = np.asarray(im.convert("RGB"), dtype=np.uint8)
+    except (OSError, ValueError) as exc:
+        raise fail(path, f"cannot read image ({exc})") from None
+    return torch.from_numpy(arr.copy()).permute(2, 0, 1).float().div_(255.0)
+
+
+def load_mask(path) -> torch.Tensor:
+    """8-bit mask PNG -> float32 1HW in [0, 1]."""
+    try:
+        with Image.open(path) as im:
+            arr = np.asarray(im.convert("L"), dtype=np.uint8)
+    except (OSError, ValueError) as exc:
+        raise fail(path, f"cannot read mask ({exc})") from None
+    return torch.from_numpy(arr.copy())[None].float().div_(255.0)
+
+
+class PairDataset(torch.utils.data.Dataset):
+    """Whole views of a dataset folder, optionally only some subjects."""
+
+    def __init__(self, folder, subjects=None):
+        from pathlib import Path
+
+        self.folder = Path(folder)
+        self.manifest = Manifest.load(self.folder)
+        names = {s.name for s in self.manifest.subjects}
+        if subjects is not None:
+            unknown = sorted(set(subjects) - names)
+            if unknown:
+                raise fail(self.folder / "manifest.json",
+                           f"no subject(s) {', '.join(unknown)} (have: {', '.join(sorted(names))})")
+            keep = set(subjects)
+            self.views = [v for v in self.manifest.views if v.subject in keep]
+        else:
+            self.views = list(self.manifest.views)
+        self.views.sort(key=lambda v: v.id)
+
+    def __len__(self) -> int:
+        return len(self.views)
+
+    def __getitem__(self, i: int) -> dict:
+        v = self.views[i]
+        return {
+            "input": load_rgb(self.folder / v.input),
+            "target": load_rgb(self.folder / v.target),
+            "mask": load_mask(self.folder / v.mask),
+            "depth": float(v.depth),
+            "id": v.id,
+        }
+
+
+def subjects_of(folder) -> list[str]:
+    """Subject names of a dataset, in manifest order."""
+    return [s.name for s in Manifest.load(folder).subjects]
+
+
+def spread_over_depths(views, n: int | None) -> list[int]:
+    """Up to ``n`` indices into ``views`` (all when None), taken round-robin over
+    depths and, within a depth, over subjects, so every depth and person counts."""
+    if n is None or n >= len(views):
+        return list(range(len(views)))
+    by_depth: dict[float, list[int]] = {}
+    seen: dict[tuple, int] = {}
+    rank = []
+    for i, v in enumerate(views):
+        key = (v.depth, v.subject)
+        rank.append(seen.get(key, 0))
+        seen[key] = rank[-1] + 1
+        by_depth.setdefault(v.depth, []).append(i)
+    lists = [sorted(by_depth[d], key=lambda i: (rank[i], views[i].subject, i)) for d in sorted(by_depth)]
+    out = []
+    while len(out) < n:
+        for lst in lists:
+            if lst and len(out) < n:
+                out.append(lst.pop(0))
+    return sorted(out)
+
+
+def _mix(*ints: int) -> int:
+    """A 63-bit seed from integers (splitmix-style), so nearby positions differ."""
+    h = 0x9E3779B97F4A7C15
+    for x in ints:
+        h = (h ^ (int(x) + 0x9E3779B97F4A7C15 + (h << 6) + (h >> 2))) & 0xFFFFFFFFFFFFFFFF
+        h = (h * 0xBF58476D1CE4E5B9) & 0xFFFFFFFFFFFFFFFF
+        h ^= h >> 31
+    return h & 0x7FFFFFFFFFFFFFFF
+
+
+def person_crop(mask: torch.Tensor, size: int, gen: torch.Generator, bias: float = PERSON_BIAS):
+    """Top-left (y, x) of a ``size`` crop, centred on a random person pixel with
+    probability ``bias`` (else uniform), clamped inside the image."""
+    h, w = mask.shape[-2:]
+    u = torch.rand(3, generator=gen)
+    cy = cx = None
+    if u[0] < bias:
+        ys, xs = torch.nonzero(mask[0] > 0.5, as_tuple=True)
+        if len(ys):
+            j = int(u[1] * len(ys)) % len(ys)
+            cy, cx = int(ys[j]), int(xs[j])
+    if cy is None:
+        cy, cx = int(u[1] * h), int(u[2] * w)
+    y = min(max(cy - size // 2, 0), h - size)
+    x = min(max(cx - size // 2, 0), w - size)
+    return y, x
+
+
+class CropStream(torch.utils.data.Dataset):
+    """Training crops indexed by global sample position (see module docstring)."""
+
+    def __init__(self, pairs: PairDataset, crop: int, seed: int, flip: bool = True):
+        if len(pairs) == 0:
+            raise fail(pairs.folder / "manifest.json", "no training views")
+        w, h = pairs.manifest.size
+        if crop > min(w, h):
+            raise fail(pairs.folder / "manifest.json", f"crop {crop} is larger than the images ({w}x{h})")
+        self.pairs, self.crop, self.seed, self.flip = pairs, crop, seed, flip
+        self._perms: dict[int, torch.Tensor] = {}
+
+    def view_index(self, k: int) -> int:
+        n = len(self.pairs)
+        epoch = k // n
+        if epoch not in self._perms:
+            if len(self._perms) > 4:
+                self._perms.pop(min(self._perms))
+            g = torch.Generator().manual_seed(_mix(self.seed, 1, epoch))
+            self._perms[epoch] = torch.randperm(n, generator=g)
+        return int(self._perms[epoch][k % n])
+
+    def __len__(self) -> int:  # positions are unbounded; the sampler decides how many
+        return 2 ** 62
+
+    def __getitem__(self, k: int) -> dict:
+        s = self.pairs[self.view_index(k)]
+        gen = torch.Generator().manual_seed(_mix(self.seed, 2, k))
+        y, x = person_crop(s["mask"], self.crop, gen)
+        c = self.crop
+        out = {key: s[key][:, y:y + c, x:x + c] for key in ("input", "target", "mask")}
+        if self.flip and torch.rand(1, generator=gen) < 0.5:  # a mirrored person is still a person
+            out = {key: t.flip(-1) for key, t in out.items()}
+        out["depth"] = s["depth"]
+        return out
+
+
+class StepSampler(torch.utils.data.Sampler):
+    """Global sample positions for steps [start, stop) on one DDP rank:
+    step s, rank r -> positions s*B*W + r*B + j, j < B."""
+
+    def __init__(self, start: int, stop: int, batch: int, rank: int = 0, world: int = 1):
+        self.start, self.stop, self.batch, self.rank, self.world = start, stop, batch, rank, world
+
+    def __iter__(self):
+        b, w = self.batch, self.world
+        for s in range(self.start, self.stop):
+            base = s * b * w + self.rank * b
+            yield from range(base, base + b)
+
+    def __len__(self) -> int:
+        return max(0, self.stop - self.start) * self.batch

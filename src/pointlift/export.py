@@ -1,0 +1,172 @@
+"""Export a trained network to ONNX, with its metadata, and prove it matches torch.
+
+``export_run(RUN, out)`` loads ``RUN/best.pt`` (else ``RUN/last.pt``), exports the
+network with a dynamic H x W input named ``input`` (NCHW float32 RGB [0, 1]),
+writes the contract-4 metadata of ``pointlift.model_meta`` (architecture, stride,
+tile, the SplatParams and input density of the training data, evaluation figures
+from ``RUN/eval.json`` when it exists, training info), and checks the result:
+onnxruntime vs torch max abs difference < ``PARITY_TOL`` on random input at two
+sizes, or no file is written. ``export_model`` does the same for any module
+(e.g. an untrained one, for testing an inference engine).
+"""
+from __future__ import annotations
+
+import io
+import json
+import os
+import warnings
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .errors import PointliftError, fail
+from .model_meta import read_metadata, write_metadata
+from .nn.arch import build, stride as arch_stride
+from .splat.params import SplatParams
+
+PARITY_TOL = 1e-4
+INPUT_NAME, OUTPUT_NAME = "input", "output"
+OPSETS = (9, 11, 13, 17)
+
+
+def load_checkpoint(run, which: str = "best") -> tuple[torch.nn.Module, dict]:
+    """The network of a run directory (or a .pt file) and its checkpoint dict."""
+    path = Path(run)
+    if path.is_dir():
+        cands = [path / f"{which}.pt", path / "last.pt"]
+        path = next((p for p in cands if p.exists()), cands[0])
+    if not path.exists():
+        raise fail(path, "no checkpoint (train a run first: pointlift train DATASET --out RUN)")
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=False)
+        model = build(ckpt["arch"], **ckpt.get("arch_kwargs", {}))
+        model.load_state_dict(ckpt["model"])
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is the same user error
+        raise fail(path, f"not a pointlift checkpoint ({exc})") from None
+    return model.eval(), ckpt
+
+
+def _to_onnx_bytes(model: torch.nn.Module, opset: int, size: int) -> bytes:
+    x = torch.rand(1, 3, size, size)
+    buf = io.BytesIO()
+    with warnings.catch_warnings():
+        # the TorchScript exporter is the one that reaches opset 9; its notices are expected
+        warnings.simplefilter("ignore")
+        torch.onnx.export(
+            model, (x,), buf, dynamo=False, opset_version=opset,
+            input_names=[INPUT_NAME], output_names=[OUTPUT_NAME],
+            dynamic_axes={INPUT_NAME: {2: "height", 3: "width"}, OUTPUT_NAME: {2: "height", 3: "width"}},
+        )
+    return buf.getvalue()
+
+
+def strip_identities(proto) -> None:
+    """Turn Constant nodes into initializers and remove Identity nodes (the exporter emits them for de-duplicated weights) by
+    wiring their consumers to their input: engines then see only real layers."""
+    graph = proto.graph
+    outputs = {o.name for o in graph.output}
+    alias = {}
+    keep = []
+    for node in graph.node:
+        if node.op_type == "Constant" and len(node.attribute) == 1 and node.attribute[0].name == "value":
+            # a constant (e.g. Clip's bounds at opset >= 11) becomes a plain initializer
+            tensor = node.attribute[0].t
+            tensor.name = node.output[0]
+            graph.initializer.append(tensor)
+        elif node.op_type == "Identity" and node.output[0] not in outputs:
+            alias[node.output[0]] = alias.get(node.input[0], node.input[0])
+        else:
+            keep.append(node)
+    for node in keep:
+        for i, name in enumerate(node.input):
+            if name in alias:
+                node.input[i] = alias[name]
+    del graph.node[:]
+    graph.node.extend(keep)
+
+
+def parity(model: torch.nn.Module, onnx_path, sizes) -> float:
+    """Max abs difference between onnxruntime and torch over random inputs at ``sizes``."""
+    import onnxruntime as ort
+
+    sess = ort.InferenceSession(str(onnx_path), providers=["CPUExecutionProvider"])
+    gen = torch.Generator().manual_seed(0)
+    worst = 0.0
+    model = model.eval()
+    for h, w in sizes:
+        x = torch.rand(1, 3, h, w, generator=gen)
+        with torch.no_grad():
+            ref = model(x).numpy()
+        out = sess.run([OUTPUT_NAME], {INPUT_NAME: x.numpy()})[0]
+        if out.shape != ref.shape:
+            raise PointliftError(f"{onnx_path}: output shape {out.shape} != torch {ref.shape}")
+        worst = max(worst, float(np.abs(out - ref).max()))
+    return worst
+
+
+def export_model(model: torch.nn.Module, out, meta: dict, opset: int = 17,
+                 sizes=None) -> dict:
+    """Export ``model`` to ``out`` with metadata ``meta`` (short keys of model_meta),
+    after checking parity at two sizes. Returns the metadata written plus ``parity``."""
+    if opset not in OPSETS:
+        raise PointliftError(f"opset {opset} not supported (choose one of {OPSETS})")
+    s = model.stride
+    sizes = sizes or [(s * 8, s * 12), (s * 14, s * 10)]
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    import onnx
+
+    proto = onnx.load_from_string(_to_onnx_bytes(model.eval(), opset, s * 8))
+    strip_identities(proto)
+    onnx.checker.check_model(proto)
+    full = {
+        "arch": model.arch, "input_name": INPUT_NAME, "output_name": OUTPUT_NAME,
+        "stride": s, **meta,
+    }
+    write_metadata(proto, full)
+    tmp = out.with_name(out.name + ".tmp")
+    onnx.save(proto, str(tmp))
+    try:
+        diff = parity(model, tmp, sizes)
+        if not diff < PARITY_TOL:
+            raise PointliftError(f"{out}: onnxruntime differs from torch by {diff:.3g} (> {PARITY_TOL})")
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    os.replace(tmp, out)
+    return {**read_metadata(out), "parity": diff}
+
+
+def run_meta(run) -> dict:
+    """Metadata of a run directory: tile, splat, input density, eval, training info."""
+    run = Path(run)
+    info = {}
+    if (run / "run.json").exists():
+        info = json.loads((run / "run.json").read_text())
+    meta = {
+        "tile": int(info.get("tile", 256)),
+        "splat": info.get("splat") or SplatParams().to_dict(),
+        "input_points": info.get("input_points") or {},
+        "training": {k: info[k] for k in (
+            "dataset", "arch", "loss", "steps", "epochs", "batch", "crop", "lr", "seed",
+            "train_subjects", "val_subjects", "wall_s", "hardware", "best_step", "best_val",
+            "world_size") if k in info},
+        "eval": {},
+    }
+    if (run / "eval.json").exists():
+        ev = json.loads((run / "eval.json").read_text())
+        meta["eval"] = ev.get("summary", ev)
+    return meta
+
+
+def export_run(run, out, opset: int = 17, which: str = "best") -> dict:
+    """Export the checkpoint of ``run`` to ``out`` (see module docstring)."""
+    model, ckpt = load_checkpoint(run, which)
+    run_dir = Path(run) if Path(run).is_dir() else Path(run).parent
+    meta = run_meta(run_dir)
+    tile = meta["tile"]
+    s = arch_stride(ckpt["arch"])
+    meta["tile"] = max(s, tile // s * s)
+    meta["training"]["checkpoint_step"] = ckpt.get("step")
+    return export_model(model, out, meta, opset=opset)

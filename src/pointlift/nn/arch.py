@@ -1,0 +1,274 @@
+"""Image-to-image networks that turn a sparse splat render into a dense one.
+
+Two architectures, both NCHW float32 RGB in [0, 1] in and out, any H, W that
+are multiples of ``STRIDES[arch]``:
+
+- ``paper``: Table 1 of the reference paper, exactly: reflection pad + 9x9
+  conv (8) + InstanceNorm + ReLU; 3x3 stride-2 ConvLayers to 16 and 32; five
+  residual blocks of 32; UpLayers (nearest x2 + ConvLayer) to 16 and 8 with the
+  additive skips of the table (X + Y3, X + Y2, X + Y1); reflection pad + 9x9
+  conv to 3. 108 771 parameters, 6.5 GMAC at 720x720. Exports at opset 9.
+- ``fast``: our design for latency (0.68 GMAC at 720x720, ~73 k parameters).
+  Space-to-depth by 8 first, so the context work happens at 1/8 resolution
+  (1x1 patch embedding, a 3x3 conv, two residual blocks); an ICNR-initialised
+  3x3 conv + depth-to-space by 2 brings the context to 1/4, where it is mixed
+  with the 4x4 cell's own input pixels (space-to-depth by 4, 1x1 conv); an
+  ICNR-initialised 1x1 conv + depth-to-space by 4 gives 4 context channels at
+  full resolution, and a tiny per-pixel MLP (1x1 convs, shared by all pixels,
+  which is what makes hole filling learnable quickly) turns each pixel's RGB +
+  context into an RGB delta. Output = ``clip(input + delta, 0, 1)`` with the
+  last conv zero-initialised, so an untrained net is exactly the identity. No
+  normalisation layers; the ONNX graph uses only Conv, Relu, Add, Concat,
+  SpaceToDepth, DepthToSpace and Clip, all of which a WebGL2 shader engine runs.
+
+Space-to-depth / depth-to-space here follow the ONNX definitions
+(``SpaceToDepth`` and ``DepthToSpace`` in DCR mode, channel index =
+(dy * b + dx) * C + c), which differ from torch's PixelUnshuffle/PixelShuffle
+channel order; they export as single ONNX nodes at any opset.
+"""
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+ARCHS = ("paper", "fast")
+STRIDES = {"paper": 4, "fast": 8}
+
+
+# --- ONNX-ordered space-to-depth / depth-to-space ---------------------------
+def space_to_depth(x: torch.Tensor, b: int) -> torch.Tensor:
+    """ONNX SpaceToDepth: (N, C, H, W) -> (N, C*b*b, H/b, W/b), channel = (dy*b+dx)*C + c."""
+    n, c, h, w = x.shape
+    x = x.reshape(n, c, h // b, b, w // b, b)
+    return x.permute(0, 3, 5, 1, 2, 4).reshape(n, c * b * b, h // b, w // b)
+
+
+def depth_to_space(x: torch.Tensor, b: int) -> torch.Tensor:
+    """ONNX DepthToSpace (DCR): the inverse of :func:`space_to_depth`."""
+    n, c, h, w = x.shape
+    x = x.reshape(n, b, b, c // (b * b), h, w)
+    return x.permute(0, 3, 4, 1, 5, 2).reshape(n, c // (b * b), h * b, w * b)
+
+
+class _SpaceToDepth(torch.autograd.Function):
+    @staticmethod
+    def forward(ctx, x, b):  # noqa: D102 - plain torch path
+        return space_to_depth(x, b)
+
+    @staticmethod
+    def symbolic(g, x, b):
+        return g.op("SpaceToDepth", x, blocksize_i=b)
+
+
+class _DepthToSpace(torch.autograd.Function):
+    @staticmethod
+    def forward(ctx, x, b):
+        return depth_to_space(x, b)
+
+    @staticmethod
+    def symbolic(g, x, b):
+        return g.op("DepthToSpace", x, blocksize_i=b)
+
+
+class SpaceToDepth(nn.Module):
+    """Space-to-depth by ``block``; a single ONNX node when exported."""
+
+    def __init__(self, block: int):
+        super().__init__()
+        self.block = block
+
+    def forward(self, x):
+        if torch.onnx.is_in_onnx_export():
+            return _SpaceToDepth.apply(x, self.block)
+        return space_to_depth(x, self.block)
+
+
+class DepthToSpace(nn.Module):
+    """Depth-to-space (DCR) by ``block``; a single ONNX node when exported."""
+
+    def __init__(self, block: int):
+        super().__init__()
+        self.block = block
+
+    def forward(self, x):
+        if torch.onnx.is_in_onnx_export():
+            return _DepthToSpace.apply(x, self.block)
+        return depth_to_space(x, self.block)
+
+
+def clamp01(y: torch.Tensor) -> torch.Tensor:
+    """Clip to [0, 1]. While training, the gradient passes as if unclipped
+    (straight-through), so saturated pixels still learn their way back; the
+    exported graph is a plain Clip."""
+    c = torch.clamp(y, 0.0, 1.0)
+    if torch.is_grad_enabled() and y.requires_grad and not torch.onnx.is_in_onnx_export():
+        return y + (c - y).detach()
+    return c
+
+
+# --- paper (Table 1) --------------------------------------------------------
+class ConvLayer(nn.Module):
+    """Table 1 ConvLayer: reflection pad K//2, KxK conv with stride S, InstanceNorm, ReLU."""
+
+    def __init__(self, cin: int, cout: int, k: int, stride: int = 1, relu: bool = True):
+        super().__init__()
+        self.pad = nn.ReflectionPad2d(k // 2)
+        self.conv = nn.Conv2d(cin, cout, k, stride)
+        self.norm = nn.InstanceNorm2d(cout, affine=True)
+        self.relu = relu
+
+    def forward(self, x):
+        x = self.norm(self.conv(self.pad(x)))
+        return F.relu(x) if self.relu else x
+
+
+class ResidualBlock(nn.Module):
+    """Two 3x3 ConvLayers with an identity skip (the second without ReLU)."""
+
+    def __init__(self, ch: int):
+        super().__init__()
+        self.a = ConvLayer(ch, ch, 3)
+        self.b = ConvLayer(ch, ch, 3, relu=False)
+
+    def forward(self, x):
+        return x + self.b(self.a(x))
+
+
+class UpLayer(nn.Module):
+    """Table 1 UpLayer: nearest x2 interpolation, then a ConvLayer."""
+
+    def __init__(self, cin: int, cout: int, k: int = 3):
+        super().__init__()
+        self.conv = ConvLayer(cin, cout, k)
+
+    def forward(self, x):
+        return self.conv(F.interpolate(x, scale_factor=2.0, mode="nearest"))
+
+
+class PaperNet(nn.Module):
+    """The network of Table 1 (additive U-Net skips, five residual blocks)."""
+
+    arch = "paper"
+    stride = STRIDES["paper"]
+
+    def __init__(self):
+        super().__init__()
+        self.c1 = ConvLayer(3, 8, 9)
+        self.c2 = ConvLayer(8, 16, 3, stride=2)
+        self.c3 = ConvLayer(16, 32, 3, stride=2)
+        self.res = nn.Sequential(*[ResidualBlock(32) for _ in range(5)])
+        self.up1 = UpLayer(32, 16)
+        self.up2 = UpLayer(16, 8)
+        self.pad = nn.ReflectionPad2d(4)
+        self.out = nn.Conv2d(8, 3, 9)
+
+    def forward(self, x):
+        y1 = self.c1(x)
+        y2 = self.c2(y1)
+        y3 = self.c3(y2)
+        h = self.res(y3)
+        h = self.up1(h + y3)
+        h = self.up2(h + y2)
+        return clamp01(self.out(self.pad(h + y1)))
+
+
+# --- fast -------------------------------------------------------------------
+def icnr_(weight: torch.Tensor, block: int, scale: float = 1.0) -> None:
+    """ICNR init for a conv followed by DCR depth-to-space: every sub-pixel copy of an
+    output channel starts with the same kernel, so the upsampled map starts as a
+    nearest-neighbour upsample (no checkerboard)."""
+    cout = weight.shape[0] // (block * block)
+    base = torch.empty(cout, *weight.shape[1:])
+    nn.init.kaiming_normal_(base, nonlinearity="relu")
+    with torch.no_grad():
+        # DCR channel index = (dy*b + dx) * cout + c: repeat the base block b*b times
+        weight.copy_(base.repeat(block * block, 1, 1, 1) * scale)
+
+
+class FastNet(nn.Module):
+    """Latency-first enhancer: context at 1/8 and 1/4 resolution, a tiny
+    per-pixel MLP at full resolution, global residual on the input."""
+
+    arch = "fast"
+    stride = STRIDES["fast"]
+
+    def __init__(self, width: int = 32, blocks: int = 2, mid: int = 16, ctx: int = 4, hidden: int = 8):
+        super().__init__()
+        self.down8 = SpaceToDepth(8)
+        self.down4 = SpaceToDepth(4)
+        self.embed = nn.Conv2d(3 * 64, width, 1)          # 8x8 patch embedding
+        self.head = nn.Conv2d(width, width, 3, padding=1)
+        self.blocks = nn.ModuleList(
+            nn.ModuleList([nn.Conv2d(width, width, 3, padding=1), nn.Conv2d(width, width, 3, padding=1)])
+            for _ in range(blocks)
+        )
+        self.up2 = nn.Conv2d(width, mid * 4, 3, padding=1)  # -> depth-to-space 2 -> mid @ 1/4
+        self.shuffle2 = DepthToSpace(2)
+        self.mix4 = nn.Conv2d(mid + 3 * 16, mid, 1)         # context + the 4x4 cell's own pixels
+        self.up4 = nn.Conv2d(mid, ctx * 16, 1)              # -> depth-to-space 4 -> ctx @ full res
+        self.shuffle4 = DepthToSpace(4)
+        # per pixel: its own RGB + the context -> hidden -> RGB delta (shared by all pixels)
+        self.pix = nn.Conv2d(3 + ctx, hidden, 1)
+        self.out = nn.Conv2d(hidden, 3, 1)
+        icnr_(self.up2.weight, 2)
+        icnr_(self.up4.weight, 4)
+        nn.init.zeros_(self.out.weight)  # zero start: output == input
+        for conv in (self.up2, self.up4, self.out):
+            nn.init.zeros_(conv.bias)
+        for _, b in self.blocks:  # residual branches start small (stable, identity-like)
+            b.weight.data.mul_(0.1)
+
+    def forward(self, x):
+        h = F.relu(self.embed(self.down8(x)))
+        h = F.relu(self.head(h))
+        for a, b in self.blocks:
+            h = F.relu(h + b(F.relu(a(h))))
+        h = F.relu(self.shuffle2(self.up2(h)))
+        h = F.relu(self.mix4(torch.cat([h, self.down4(x)], dim=1)))
+        c = self.shuffle4(self.up4(h))
+        h = F.relu(self.pix(torch.cat([x, c], dim=1)))
+        return clamp01(x + self.out(h))
+
+
+# --- factory and counters ---------------------------------------------------
+def build(arch: str, **kwargs) -> nn.Module:
+    """A fresh network by name (``paper`` or ``fast``)."""
+    if arch == "paper":
+        return PaperNet(**kwargs)
+    if arch == "fast":
+        return FastNet(**kwargs)
+    raise ValueError(f"unknown architecture {arch!r} (expected one of {ARCHS})")
+
+
+def stride(arch: str) -> int:
+    """H and W of an input must be multiples of this."""
+    if arch not in STRIDES:
+        raise ValueError(f"unknown architecture {arch!r} (expected one of {ARCHS})")
+    return STRIDES[arch]
+
+
+def count_params(model: nn.Module) -> int:
+    """Number of trainable parameters."""
+    return sum(p.numel() for p in model.parameters() if p.requires_grad)
+
+
+def count_macs(model: nn.Module, height: int = 720, width: int = 720) -> int:
+    """Multiply-accumulates of one forward pass at ``height`` x ``width`` (convs only:
+    they are all but a rounding error of the work)."""
+    macs = 0
+
+    def hook(mod, inp, out):
+        nonlocal macs
+        k = mod.weight.shape[1] * mod.weight.shape[2] * mod.weight.shape[3]
+        macs += out.numel() // out.shape[0] * k
+
+    handles = [m.register_forward_hook(hook) for m in model.modules() if isinstance(m, nn.Conv2d)]
+    try:
+        with torch.no_grad():
+            model.eval()
+            model(torch.zeros(1, 3, height, width))
+    finally:
+        for h in handles:
+            h.remove()
+    return macs

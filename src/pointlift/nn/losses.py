@@ -1,0 +1,65 @@
+"""Training losses: weighted sums of the metrics of ``pointlift.nn.metrics``.
+
+A loss is given as a spec string ``name[:weight]`` joined by ``+``, e.g.
+``stlpips_alex+vgg:1.0`` or ``l1:1+ssim:0.5``; the weight defaults to 1. Names
+are those of ``metrics.METRICS`` (``l1``, ``ssim`` = 1-SSIM, ``stlpips_alex``,
+``stlpips_vgg``, ``lpips``, ``vgg``, ``npbg``). Each term is the batch mean of
+its metric, so a loss of identical images is 0.
+"""
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from ..errors import PointliftError
+from . import metrics
+
+DEFAULT_LOSS = "stlpips_alex+l1:1.0"
+
+
+def parse_loss(spec: str) -> list[tuple[str, float]]:
+    """``'stlpips_alex+vgg:0.5'`` -> ``[('stlpips_alex', 1.0), ('vgg', 0.5)]``."""
+    terms = []
+    for part in str(spec).split("+"):
+        part = part.strip()
+        name, _, weight = part.partition(":")
+        name = name.strip()
+        if name not in metrics.METRICS:
+            raise PointliftError(
+                f"--loss {spec!r}: unknown term {name or part!r} "
+                f"(expected name[:weight] joined by '+', names: {', '.join(metrics.METRICS)})")
+        try:
+            w = float(weight) if weight.strip() else 1.0
+        except ValueError:
+            raise PointliftError(f"--loss {spec!r}: weight {weight!r} of {name!r} is not a number") from None
+        if not w > 0:
+            raise PointliftError(f"--loss {spec!r}: weight of {name!r} must be > 0")
+        if any(n == name for n, _ in terms):
+            raise PointliftError(f"--loss {spec!r}: {name!r} given twice")
+        terms.append((name, w))
+    return terms
+
+
+def format_loss(terms) -> str:
+    """Canonical spec string of parsed terms."""
+    return "+".join(f"{n}:{w:g}" for n, w in terms)
+
+
+class Loss(nn.Module):
+    """Weighted sum of metric terms; ``forward`` returns (total, {name: value})."""
+
+    def __init__(self, spec: str, device="cpu"):
+        super().__init__()
+        self.terms = parse_loss(spec)
+        self.spec = format_loss(self.terms)
+        # built now so a missing weights file fails before training starts
+        self.fns = nn.ModuleDict({n: metrics.get(n, device) for n, _ in self.terms})
+
+    def forward(self, pred: torch.Tensor, target: torch.Tensor):
+        parts = {}
+        total = 0.0
+        for name, w in self.terms:
+            value = self.fns[name](pred, target).mean()
+            parts[name] = value
+            total = total + w * value
+        return total, parts

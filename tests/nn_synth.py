@@ -1,0 +1,82 @@
+"""A tiny synthetic pointlift dataset for the network tests: real PNG files and a
+real manifest.json (via Manifest.save), no rendering.
+
+Each subject is a few smooth coloured blobs on a white background ("target");
+the "input" is that target seen through sparse square dots, like a splat
+render of a thin cloud (denser and smaller dots farther away); the mask is the
+blob coverage.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+from pointlift.data.manifest import Manifest, SubjectRecord, ViewRecord
+from pointlift.splat.params import SplatParams
+
+DEPTHS = (1.0, 2.0, 3.0, 6.0)
+
+
+def _blobs(rng, size, scale):
+    h = w = size
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    img = np.ones((h, w, 3), np.float32)
+    mask = np.zeros((h, w), np.float32)
+    for _ in range(3):
+        cy, cx = rng.uniform(0.3, 0.7, 2) * size
+        ry, rx = rng.uniform(0.12, 0.3, 2) * size * scale
+        d = ((yy - cy) / ry) ** 2 + ((xx - cx) / rx) ** 2
+        inside = d < 1
+        colour = rng.uniform(0.1, 0.9, 3)
+        shade = (1 - 0.4 * d)[..., None]  # smooth shading inside each blob
+        img[inside] = (colour * shade)[inside]
+        mask[inside] = 1
+    return img, mask
+
+
+def _dots(rng, target, mask, depth):
+    h, w = mask.shape
+    out = np.ones_like(target)
+    dot = max(1, int(round(3 / depth)))
+    n = int(mask.sum() * 0.25 / (dot * dot))
+    ys, xs = np.nonzero(mask)
+    pick = rng.integers(0, len(ys), size=max(n, 1))
+    for y, x in zip(ys[pick], xs[pick]):
+        out[y:y + dot, x:x + dot] = target[y, x]
+    return out
+
+
+def _png(path, arr):
+    Image.fromarray(np.clip(arr * 255 + 0.5, 0, 255).astype(np.uint8)).save(path)
+
+
+def make_dataset(folder, subjects=("ann", "bob", "cid"), views_per_depth=2, size=64, seed=0,
+                 cast: bool = False) -> Path:
+    """Write the dataset to ``folder`` and return it. ``cast``: the input is the target
+    under a grey colour cast instead of dots (a trivially learnable task)."""
+    folder = Path(folder)
+    for sub in ("input", "target", "mask"):
+        (folder / sub).mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(seed)
+    man = Manifest(splat=SplatParams().to_dict(), size=[size, size], fov_y_deg=50.0,
+                   input_points={"fraction": 0.1}, seed=seed)
+    f = size / 2 / np.tan(np.radians(25))
+    for name in subjects:
+        man.subjects.append(SubjectRecord(name=name, source=f"synthetic:{name}", kind="mesh", licence="CC0-1.0"))
+        for depth in DEPTHS:
+            for j in range(views_per_depth):
+                vid = f"{name}_{int(depth)}m_{j}"
+                target, mask = _blobs(rng, size, scale=min(1.0, 1.5 / depth))
+                inp = 0.6 * target + 0.2 if cast else _dots(rng, target, mask, depth)
+                _png(folder / "target" / f"{vid}.png", target)
+                _png(folder / "input" / f"{vid}.png", inp)
+                Image.fromarray((mask * 255).astype(np.uint8)).save(folder / "mask" / f"{vid}.png")
+                man.views.append(ViewRecord(
+                    id=vid, subject=name, depth=depth, azimuth=float(j * 90), elevation=0.0,
+                    intrinsics=[[f, 0, size / 2], [0, f, size / 2], [0, 0, 1]],
+                    extrinsics=np.eye(4).tolist(),
+                    input=f"input/{vid}.png", target=f"target/{vid}.png", mask=f"mask/{vid}.png"))
+    man.save(folder)
+    return folder

@@ -1,0 +1,140 @@
+"""Architectures, losses and metrics of pointlift.nn."""
+import collections
+
+import onnx
+import pytest
+import torch
+
+from pointlift.errors import PointliftError
+from pointlift.export import export_model
+from pointlift.nn import losses, metrics
+from pointlift.nn.arch import (build, count_macs, count_params, depth_to_space, space_to_depth,
+                               stride)
+
+ALLOWED_FAST_OPS = {"Conv", "Relu", "Clip", "Add", "Concat", "DepthToSpace", "SpaceToDepth", "Resize", "Sigmoid"}
+
+
+@pytest.mark.parametrize("arch", ["paper", "fast"])
+def test_shapes_and_range(arch):
+    torch.manual_seed(0)
+    net = build(arch).eval()
+    s = stride(arch)
+    for h, w in [(s * 4, s * 6), (s * 9, s * 5)]:
+        x = torch.rand(2, 3, h, w)
+        with torch.no_grad():
+            y = net(x)
+        assert y.shape == x.shape
+        assert float(y.min()) >= 0.0 and float(y.max()) <= 1.0
+
+
+def test_paper_is_table_1():
+    net = build("paper")
+    assert stride("paper") == 4
+    # Table 1 with additive skips: 107 971 conv weights + 800 InstanceNorm affine
+    assert count_params(net) == 108_771
+    assert sum(isinstance(m, torch.nn.InstanceNorm2d) for m in net.modules()) == 15
+    convs = [m for m in net.modules() if isinstance(m, torch.nn.Conv2d)]
+    assert [tuple(c.weight.shape[:2]) + (c.kernel_size[0], c.stride[0]) for c in (convs[0], convs[1], convs[2], convs[-1])] \
+        == [(8, 3, 9, 1), (16, 8, 3, 2), (32, 16, 3, 2), (3, 8, 9, 1)]
+    assert 6.0e9 < count_macs(net, 720, 720) < 7.5e9
+
+
+def test_fast_is_small_identity_at_start():
+    net = build("fast").eval()
+    assert stride("fast") == 8
+    assert not any(isinstance(m, (torch.nn.InstanceNorm2d, torch.nn.BatchNorm2d)) for m in net.modules())
+    assert count_macs(net, 720, 720) * 8 < count_macs(build("paper"), 720, 720)
+    x = torch.rand(1, 3, 64, 64)
+    with torch.no_grad():
+        assert torch.allclose(net(x), x)  # untrained = identity (global residual, zero last layer)
+
+
+def test_space_depth_match_onnx_definition():
+    x = torch.arange(2 * 3 * 8 * 8, dtype=torch.float32).reshape(2, 3, 8, 8)
+    y = space_to_depth(x, 4)
+    # ONNX SpaceToDepth: out[n, (dy*b+dx)*C + c, i, j] = x[n, c, i*b+dy, j*b+dx]
+    assert y[1, (2 * 4 + 3) * 3 + 1, 1, 0] == x[1, 1, 1 * 4 + 2, 0 * 4 + 3]
+    assert torch.equal(depth_to_space(y, 4), x)
+
+
+@pytest.mark.parametrize("opset", [9, 17])
+def test_fast_onnx_uses_only_shader_ops(tmp_path, opset):
+    meta = {"tile": 64, "splat": {}, "input_points": {}, "eval": {}, "training": {}}
+    info = export_model(build("fast"), tmp_path / "f.onnx", meta, opset=opset)
+    ops = collections.Counter(n.op_type for n in onnx.load(str(tmp_path / "f.onnx")).graph.node)
+    assert set(ops) <= ALLOWED_FAST_OPS, ops
+    assert ops["SpaceToDepth"] == 2 and ops["DepthToSpace"] == 2
+    assert info["parity"] < 1e-4
+
+
+def test_paper_exports_at_opset_9(tmp_path):
+    meta = {"tile": 64, "splat": {}, "input_points": {}, "eval": {}, "training": {}}
+    export_model(build("paper"), tmp_path / "p.onnx", meta, opset=9)
+    ops = {n.op_type for n in onnx.load(str(tmp_path / "p.onnx")).graph.node}
+    assert {"InstanceNormalization", "Upsample", "Pad"} <= ops
+
+
+@pytest.mark.parametrize("name", ["l1", "ssim", "stlpips_alex", "stlpips_vgg"])
+def test_metrics_zero_for_identical_positive_otherwise(name):
+    g = torch.Generator().manual_seed(1)
+    a = torch.rand(2, 3, 48, 48, generator=g)
+    b = (a + 0.2 * torch.rand(2, 3, 48, 48, generator=g)).clamp(0, 1)
+    fn = metrics.get(name)
+    same, diff = fn(a, a), fn(a, b)
+    assert same.shape == (2,) and torch.isfinite(diff).all()
+    assert float(same.abs().max()) < 1e-5
+    assert float(diff.min()) > 1e-4
+
+
+def test_ssim_properties():
+    a = torch.rand(1, 3, 32, 32)
+    assert float(metrics.ssim(a, a)) == pytest.approx(1.0, abs=1e-5)
+    flat = torch.full_like(a, 0.5)
+    assert float(metrics.ssim(a, flat)) < 0.2
+    noisy = (a + 0.02 * torch.randn_like(a)).clamp(0, 1)
+    assert metrics.ssim(a, noisy) > metrics.ssim(a, (a + 0.2 * torch.randn_like(a)).clamp(0, 1))
+
+
+def test_loss_spec_parser():
+    assert losses.parse_loss("stlpips_alex+vgg:1.0") == [("stlpips_alex", 1.0), ("vgg", 1.0)]
+    assert losses.parse_loss(" l1:2 + ssim:0.5 ") == [("l1", 2.0), ("ssim", 0.5)]
+    for bad in ["lpips_alex", "l1:x", "l1+l1", "l1:0", "", "l1+"]:
+        with pytest.raises(PointliftError):
+            losses.parse_loss(bad)
+
+
+def test_loss_value_and_gradient():
+    loss = losses.Loss("stlpips_alex+l1:0.5+ssim:0.1")
+    a = torch.rand(2, 3, 32, 32, requires_grad=True)
+    total, parts = loss(a, a.detach())
+    assert float(total) < 1e-5 and set(parts) == {"stlpips_alex", "l1", "ssim"}
+    b = torch.rand(2, 3, 32, 32)
+    total, parts = loss(a, b)
+    total.backward()
+    assert torch.isfinite(a.grad).all() and float(a.grad.abs().sum()) > 0
+    assert float(total) == pytest.approx(float(parts["stlpips_alex"] + 0.5 * parts["l1"] + 0.1 * parts["ssim"]), rel=1e-5)
+
+
+def test_imagenet_metrics_say_which_file_is_missing(tmp_path, monkeypatch):
+    monkeypatch.setenv("TORCH_HOME", str(tmp_path / "empty"))
+    for name, file in [("lpips", "alexnet-owt-7be5be79.pth"), ("vgg", "vgg16-397923af.pth"), ("npbg", "vgg19-dcbb9e9d.pth")]:
+        assert not metrics.available(name)
+        with pytest.raises(PointliftError, match=file):
+            metrics._make(name)
+    assert metrics.default_metrics() == ["l1", "ssim", "stlpips_alex"]
+
+
+def test_imagenet_vgg_path_runs_when_weights_are_present(tmp_path, monkeypatch):
+    """The VGG16 loss loads torchvision's file from the hub cache (here a randomly
+    initialised VGG16 saved under the real file name: the code path is the real one)."""
+    import torchvision
+
+    monkeypatch.setenv("TORCH_HOME", str(tmp_path))
+    path = metrics.imagenet_weights_path("vgg16")
+    path.parent.mkdir(parents=True)
+    torch.manual_seed(0)
+    torch.save(torchvision.models.vgg16(weights=None).state_dict(), path)
+    assert metrics.available("vgg") and "vgg" in metrics.default_metrics()
+    fn = metrics._make("vgg")
+    a, b = torch.rand(1, 3, 32, 32), torch.rand(1, 3, 32, 32)
+    assert float(fn(a, a)) == 0.0 and float(fn(a, b)) > 0

@@ -1,0 +1,127 @@
+"""`pointlift train`: learning, resume identity, Ctrl-C, DDP (two gloo processes), errors."""
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+
+from nn_synth import make_dataset
+from pointlift.cli import main as cli
+from pointlift.data.dataset import PairDataset
+from pointlift.errors import PointliftError
+from pointlift.export import load_checkpoint
+from pointlift.train import TrainConfig, train
+
+REPO = Path(__file__).resolve().parents[1]
+PY = sys.executable
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    return make_dataset(tmp_path_factory.mktemp("nn") / "data", views_per_depth=1)
+
+
+def _cfg(data, out, **kw):
+    base = dict(dataset=str(data), out=str(out), steps=4, batch=2, crop=32, lr=3e-3, loss="l1",
+                save_every=100, val_views=2, progress=False, workers=0)
+    return TrainConfig(**{**base, **kw})
+
+
+def _weights(run, which="last"):
+    model, ckpt = load_checkpoint(run, which)
+    return {k: v.clone() for k, v in model.state_dict().items()}, ckpt
+
+
+def test_training_learns_a_trivial_task(tmp_path):
+    data = make_dataset(tmp_path / "cast", cast=True, views_per_depth=1)
+    info = train(_cfg(data, tmp_path / "run", steps=20, batch=4, lr=1e-2))
+    pairs = PairDataset(data)
+    x = torch.stack([p["input"] for p in pairs])
+    y = torch.stack([p["target"] for p in pairs])
+    model, _ = load_checkpoint(tmp_path / "run", "last")
+    with torch.no_grad():
+        after = float((model(x) - y).abs().mean())
+    before = float((x - y).abs().mean())  # the untrained fast net is the identity
+    assert after < 0.5 * before
+    # the run records its split, its data and its progress
+    assert info["val_subjects"] and not set(info["val_subjects"]) & set(info["train_subjects"])
+    assert info["status"] == "done" and info["step"] == 20
+    rows = list(csv.DictReader(open(tmp_path / "run" / "log.csv")))
+    assert [int(r["step"]) for r in rows] == list(range(1, 21))
+    assert rows[-1]["val_stlpips_alex"] != ""
+    assert (tmp_path / "run" / "loss.png").stat().st_size > 1000
+    assert (tmp_path / "run" / "best.pt").exists()
+
+
+def test_resume_is_identical_to_an_uninterrupted_run(data, tmp_path):
+    train(_cfg(data, tmp_path / "straight", steps=6, save_every=2))
+    train(_cfg(data, tmp_path / "split", steps=3, save_every=2))
+    train(_cfg(data, tmp_path / "split", steps=6), resume=True)
+    a, ca = _weights(tmp_path / "straight")
+    b, cb = _weights(tmp_path / "split")
+    assert ca["step"] == cb["step"] == 6
+    for k in a:
+        assert torch.allclose(a[k], b[k], atol=1e-6, rtol=0), k
+    # the resumed log continues without duplicates
+    steps = [int(r["step"]) for r in csv.DictReader(open(tmp_path / "split" / "log.csv"))]
+    assert steps == list(range(1, 7))
+    # a run is never silently overwritten
+    with pytest.raises(PointliftError, match="--resume"):
+        train(_cfg(data, tmp_path / "split", steps=6))
+
+
+def test_ctrl_c_saves_and_resumes(data, tmp_path):
+    run = tmp_path / "run"
+    cmd = [PY, "-m", "pointlift.cli", "train", str(data), "--out", str(run), "--steps", "100000",
+           "--batch", "2", "--crop", "32", "--loss", "l1", "--val-views", "1", "--workers", "0",
+           "--no-progress", "--save-every", "100000"]
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
+    log = run / "log.csv"
+    deadline = time.time() + 120
+    while time.time() < deadline and not (log.exists() and len(log.read_text().splitlines()) > 3):
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    info = json.loads((run / "run.json").read_text())
+    assert info["status"] == "interrupted" and info["step"] >= 3
+    _, ckpt = _weights(run)
+    assert ckpt["step"] == info["step"]
+    assert cli(["train", str(data), "--out", str(run), "--resume", "--steps", str(info["step"] + 2),
+                "--no-progress", "--workers", "0"]) == 0
+    assert json.loads((run / "run.json").read_text())["step"] == info["step"] + 2
+
+
+def test_ddp_two_gloo_processes_match_one_process_with_the_whole_batch(data, tmp_path):
+    """2 processes x batch 2 (gloo) == 1 process x batch 4: same samples, averaged gradients."""
+    train(_cfg(data, tmp_path / "one", steps=3, batch=4))
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    cmd = [PY, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
+           "-m", "pointlift.cli", "train", str(data), "--out", str(tmp_path / "two"), "--steps", "3",
+           "--batch", "2", "--crop", "32", "--lr", "3e-3", "--loss", "l1", "--val-views", "2",
+           "--workers", "0", "--no-progress", "--device", "cpu"]
+    res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-3000:]
+    info = json.loads((tmp_path / "two" / "run.json").read_text())
+    assert info["world_size"] == 2 and info["step"] == 3
+    a, _ = _weights(tmp_path / "one")
+    b, _ = _weights(tmp_path / "two")
+    for k in a:
+        assert torch.allclose(a[k], b[k], atol=1e-5, rtol=0), k
+
+
+def test_bad_arguments_are_one_line_errors(data, tmp_path, capsys):
+    assert cli(["train", str(data), "--out", str(tmp_path / "r"), "--steps", "2", "--crop", "30"]) == 2
+    assert "multiple of 8" in capsys.readouterr().err
+    assert cli(["train", str(data), "--out", str(tmp_path / "r"), "--steps", "2", "--crop", "32", "--loss", "lpips_alex"]) == 2
+    assert "unknown term" in capsys.readouterr().err
+    assert cli(["train", str(data), "--out", str(tmp_path / "r"), "--steps", "2", "--val-subjects", "zed"]) == 2
+    assert "zed" in capsys.readouterr().err
+    assert cli(["train", str(tmp_path / "nothing"), "--out", str(tmp_path / "r"), "--steps", "2"]) == 2
+    assert "manifest.json" in capsys.readouterr().err
