@@ -95,6 +95,19 @@ def _set(prog, name, value) -> None:
         prog[name].value = value
 
 
+def _load_triton_first() -> None:
+    """Import triton (torch's compiler, when installed) before Mesa creates a context.
+
+    Mesa's llvmpipe and triton each bring their own LLVM; importing triton *after*
+    llvmpipe has initialised crashes the process (seen with torch 2.15 + Mesa 22),
+    and torch pulls triton in lazily (e.g. through anny/roma). Loaded first, both work.
+    """
+    import importlib.util
+
+    if importlib.util.find_spec("triton") is not None:
+        import triton  # noqa: F401
+
+
 class Renderer:
     """Offscreen splat and mesh renderer on one headless EGL context.
 
@@ -106,6 +119,7 @@ class Renderer:
     def __init__(self, precision: str = "u8"):
         import moderngl
 
+        _load_triton_first()
         if precision not in ("u8", "f32"):
             raise ValueError(f"precision must be 'u8' or 'f32', got {precision!r}")
         self._gl = moderngl
