@@ -3,7 +3,8 @@
 #   generate pairs from ../shared/data/humans -> train fast -> eval on held-out people
 #   -> export models/default/model.onnx -> models/default/MODEL_CARD.md
 #
-# Holds out one MakeHuman person and one anny body (VAL_SUBJECTS). The same script
+# Two disjoint sets of people never train: VAL_SUBJECTS choose the checkpoint,
+# TEST_SUBJECTS (at least one MakeHuman person and one anny body) are only evaluated. The same script
 # makes a modest run on CPU and the full run on a CUDA machine (sizes below); every
 # size can be set from the environment, e.g.
 #   STEPS=200 SIZE=128 VIEWS=4 scripts/train_default.sh        # quick look
@@ -18,17 +19,18 @@ HUMANS=${POINTLIFT_HUMANS:-$(cd .. && pwd)/shared/data/humans}
 OUT=${OUT:-models/default}
 WORK=${WORK:-.cache/train_default}
 VAL_SUBJECTS=${VAL_SUBJECTS:-f_old_caucasian_slim,anny_child}
+TEST_SUBJECTS=${TEST_SUBJECTS:-m_young_caucasian_tall,f_young_african_curvy,anny_m_young_african_muscular}
 LOSS=${LOSS:-stlpips_alex+l1:1.0}
 SEED=${SEED:-0}
 
 if $PY -c 'import torch,sys; sys.exit(0 if torch.cuda.is_available() else 1)'; then
   HW=cuda; : "${SIZE:=720}" "${VIEWS:=500}" "${STEPS:=60000}" "${BATCH:=16}" "${CROP:=256}" "${LR:=5e-4}"
 else
-  HW=cpu;  : "${SIZE:=256}" "${VIEWS:=25}" "${STEPS:=3000}" "${BATCH:=8}" "${CROP:=128}" "${LR:=1e-3}"
+  HW=cpu;  : "${SIZE:=720}" "${VIEWS:=25}" "${STEPS:=4000}" "${BATCH:=8}" "${CROP:=128}" "${LR:=1e-3}"
 fi
 if [ "${TINY:-0}" = 1 ]; then  # a few minutes end to end: proves the pipeline, not the model
   SIZE=64 VIEWS=1 STEPS=4 BATCH=2 CROP=32
-  SUBJECTS=${SUBJECTS:-"$HUMANS/makehuman/f_old_caucasian_slim $HUMANS/makehuman/f_young_asian $HUMANS/anny/anny_child.glb $HUMANS/anny/anny_f_young_caucasian.glb"}
+  SUBJECTS=${SUBJECTS:-"$HUMANS/makehuman/f_old_caucasian_slim $HUMANS/makehuman/f_young_asian $HUMANS/makehuman/m_young_caucasian_tall $HUMANS/anny/anny_child.glb $HUMANS/anny/anny_f_young_caucasian.glb $HUMANS/anny/anny_m_young_african_muscular.glb"}
 fi
 # all MakeHuman people (folders) and all anny bodies (.glb)
 SUBJECTS=${SUBJECTS:-"$(ls -d "$HUMANS"/makehuman/*/ | sed 's:/$::' | tr '\n' ' ') $(ls "$HUMANS"/anny/*.glb | tr '\n' ' ')"}
@@ -41,10 +43,13 @@ T0=$(date +%s)
 # 1. pairs (resumes; byte-identical for the same arguments)
 GEN="$PL generate $SUBJECTS --out $DATA --views-per-depth $VIEWS --size $SIZE --seed $SEED --workers ${GEN_WORKERS:-1}"
 echo "+ $GEN"; $GEN
+# split by person: DATA.trainval (training + validation people) and DATA.test (test people);
+# both are manifests over the same PNGs (symlinked), so nothing is rendered twice
+$PY -m pointlift.data.split "$DATA" --test "$TEST_SUBJECTS"
 T1=$(date +%s)
 
 # 2. train (resumes an existing run)
-TRAIN_ARGS="$DATA --out $RUN --arch fast --loss $LOSS --steps $STEPS --batch $BATCH --crop $CROP --lr $LR --val-subjects $VAL_SUBJECTS --save-every $SAVE_EVERY --seed $SEED"
+TRAIN_ARGS="$DATA.trainval --out $RUN --arch fast --loss $LOSS --steps $STEPS --batch $BATCH --crop $CROP --lr $LR --val-subjects $VAL_SUBJECTS --save-every $SAVE_EVERY --seed $SEED"
 [ -f "$RUN/last.pt" ] && TRAIN_ARGS="$TRAIN_ARGS --resume"
 if [ "${NPROC:-1}" -gt 1 ]; then
   TRAIN="$PY -m torch.distributed.run --standalone --nproc_per_node $NPROC -m pointlift.cli train $TRAIN_ARGS"
@@ -54,10 +59,11 @@ fi
 echo "+ $TRAIN"; $TRAIN
 T2=$(date +%s)
 
-# 3. evaluate the exported ONNX on the held-out people, 4. export with the figures
-EVAL="$PL eval $DATA --model $RUN --no-progress"
-echo "+ $EVAL"; $EVAL >/dev/null
+# 3. export, evaluate the shipped ONNX on the test people, 4. export again with those figures
 EXPORT="$PL export $RUN --out $OUT/model.onnx"
+echo "+ $EXPORT"; $EXPORT
+EVAL="$PL eval $DATA.test --model $OUT/model.onnx --out $RUN --no-progress"
+echo "+ $EVAL"; $EVAL >/dev/null
 echo "+ $EXPORT"; $EXPORT
 cp "$RUN/grid.png" "$OUT/eval_grid.png"
 cp "$RUN/loss.png" "$OUT/loss.png"
@@ -72,7 +78,7 @@ from pointlift.data.manifest import Manifest
 e = os.environ
 run, out = Path(e["RUN"]), Path(e["OUT"])
 info = json.loads((run / "run.json").read_text())
-man = Manifest.load(e["DATA"])
+man = Manifest.load(e["DATA"] + ".trainval")
 ev = json.loads((run / "eval.json").read_text())
 t = ev["table"]
 ratio = t["ratio"]["all"]
@@ -93,7 +99,8 @@ ST-LPIPS is the shift-tolerant LPIPS of `stlpips-pytorch` (BAPPS-trained trunks)
 - dataset: `{e['DATA']}` — {len(man.views)} views at {man.size[0]}×{man.size[1]}, depths {sorted({v.depth for v in man.views})} m, seed {man.seed}
 - subjects ({len(man.subjects)}): {', '.join(s.name for s in man.subjects)}
 - training subjects: {', '.join(info['train_subjects'])}
-- held out (validation and evaluation): {', '.join(info['val_subjects'])}
+- validation (checkpoint choice): {', '.join(info['val_subjects'])}
+- test (evaluation only, never seen in training or checkpoint choice): {', '.join(ev['subjects'])}
 - input density: {json.dumps(man.input_points)}; splat parameters are in the model metadata (`pointlift.splat`)
 - sources and licences: see ../shared/data/humans/README.md (CC0 / CC-BY); the pairs themselves are not shipped
 
