@@ -30,6 +30,7 @@ else
 fi
 if [ "${TINY:-0}" = 1 ]; then  # a few minutes end to end: proves the pipeline, not the model
   SIZE=64 VIEWS=1 STEPS=4 BATCH=2 CROP=32
+  TEST_SUBJECTS=m_young_caucasian_tall,anny_m_young_african_muscular
   SUBJECTS=${SUBJECTS:-"$HUMANS/makehuman/f_old_caucasian_slim $HUMANS/makehuman/f_young_asian $HUMANS/makehuman/m_young_caucasian_tall $HUMANS/anny/anny_child.glb $HUMANS/anny/anny_f_young_caucasian.glb $HUMANS/anny/anny_m_young_african_muscular.glb"}
 fi
 # all MakeHuman people (folders) and all anny bodies (.glb)
