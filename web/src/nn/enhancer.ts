@@ -14,16 +14,20 @@
  */
 import type { WebGLRenderer } from 'three';
 import type { EnhanceFrame, Enhancer } from '../viewer/Enhancer';
+import { type EngineProbe, chooseEngine, probeSummary } from './auto';
 import { GlEngine, syncGpu } from './gl/engine';
 import type { FloatFormat, GlTensor } from './gl/tensor';
 import { decodeModel } from './onnx';
 import { OrtEngine } from './ort/engine';
 import { type CropMode, CropPasses, type CropSize, type Rect, cropRects, screenBox } from './pipeline';
 
-export type EngineChoice = 'gl' | 'ort' | 'ort-wasm' | 'ort-webgpu';
+export type EngineChoice = 'auto' | 'gl' | 'ort' | 'ort-wasm' | 'ort-webgpu';
 
 export interface EnhancerOptions {
-  /** gl (default): own WebGL2 shaders; ort: onnxruntime-web, WebGPU else WASM */
+  /**
+   * auto (default): time the engines on the tile and keep the fastest (auto.ts);
+   * gl: own WebGL2 shaders; ort: onnxruntime-web, WebGPU else WASM
+   */
   engine?: EngineChoice;
   crop?: CropMode;
   /** tile edge in pixels (default: the model's `tile` metadata, else 720) */
@@ -57,6 +61,8 @@ export class NnEnhancer implements Enhancer {
   cropsLastFrame = 0;
   /** the last error of an asynchronous run, if any */
   lastError: string | null = null;
+  /** engine=auto: the chosen engine and each candidate's ms; null when the engine was forced */
+  engineProbe: EngineProbe | null = null;
   private passes: CropPasses;
   private timer: GpuTimer;
   private slots = new Map<string, AsyncSlot>();
@@ -91,9 +97,12 @@ export class NnEnhancer implements Enhancer {
     const size: CropSize = { tile, fixed: fixedH > 0, stride };
     // the gl engine also does the crop/composite textures' bookkeeping for the ort engines
     const glEngine = new GlEngine(gl, model, { precision: opts.precision });
-    const engine = opts.engine ?? 'gl';
+    const engine = opts.engine ?? 'auto';
     let ort: OrtEngine | null = null;
-    if (engine === 'gl') {
+    let probe: EngineProbe | null = null;
+    if (engine === 'auto') {
+      ({ ort, probe } = await chooseEngine(glEngine, u8, tile));
+    } else if (engine === 'gl') {
       glEngine.prepare(tile, tile); // compiles every pass; throws naming an unsupported op
       const warm = glEngine.pool.acquire(3, tile, tile, glEngine.maxSize);
       glEngine.run(warm);
@@ -102,13 +111,16 @@ export class NnEnhancer implements Enhancer {
       const backend = engine === 'ort' ? 'auto' : engine === 'ort-webgpu' ? 'webgpu' : 'wasm';
       ort = await OrtEngine.create(u8, { backend, warmup: [tile, tile] });
     }
-    return new NnEnhancer(gl, ort ? ort.kind : 'gl', glEngine, ort, size, opts);
+    const enhancer = new NnEnhancer(gl, ort ? ort.kind : 'gl', glEngine, ort, size, opts);
+    enhancer.engineProbe = probe;
+    return enhancer;
   }
 
   /** One line for the stats overlay: ms per eye and the engine. */
   statsLine(): string {
     const ms = this.msPerEye.map((m) => m.toFixed(1)).join(' / ');
-    return `enhance ${ms} ms per eye (${this.engineKind}, ${this.crop}, ${this.cropsLastFrame} crop${this.cropsLastFrame === 1 ? '' : 's'})`;
+    const auto = this.engineProbe ? `; auto: ${probeSummary(this.engineProbe)}` : '';
+    return `enhance ${ms} ms per eye (${this.engineKind}, ${this.crop}, ${this.cropsLastFrame} crop${this.cropsLastFrame === 1 ? '' : 's'})${auto}`;
   }
 
   process(frame: EnhanceFrame): boolean {

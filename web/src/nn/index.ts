@@ -2,8 +2,8 @@
  * Neural enhancement for the viewer: the module ModelManager loads (see
  * web/src/model/ModelManager.ts) to turn a model file into an Enhancer.
  *
- * URL parameters choose the engine and crop: `?engine=gl|ort|ort-wasm|ort-webgpu`
- * (default gl), `?crop=centre|people|fovea` (default centre), `?tile=N` (default
+ * URL parameters choose the engine and crop: `?engine=auto|gl|ort|ort-wasm|ort-webgpu`
+ * (default auto: the fastest on this machine, timed while the model loads), `?crop=centre|people|fovea` (default centre), `?tile=N` (default
  * the model's tile metadata, else 720), `?precision=float32|float16`.
  */
 import { Box3, Vector3 } from 'three';
@@ -16,7 +16,7 @@ import { CROP_MODES, type CropMode } from './pipeline';
 export { NnEnhancer } from './enhancer';
 export type { EnhancerOptions } from './enhancer';
 
-const ENGINES: EngineChoice[] = ['gl', 'ort', 'ort-wasm', 'ort-webgpu'];
+const ENGINES: EngineChoice[] = ['auto', 'gl', 'ort', 'ort-wasm', 'ort-webgpu'];
 
 /** Enhancer options from the page URL (unknown values are ignored with a console warning). */
 export function optionsFromUrl(search = globalThis.location?.search ?? ''): EnhancerOptions {
@@ -25,7 +25,7 @@ export function optionsFromUrl(search = globalThis.location?.search ?? ''): Enha
   const engine = q.get('engine'), crop = q.get('crop'), tile = q.get('tile'), precision = q.get('precision');
   if (engine) {
     if (ENGINES.includes(engine as EngineChoice)) opts.engine = engine as EngineChoice;
-    else console.warn(`engine=${engine} is not one of ${ENGINES.join(', ')}; using gl`);
+    else console.warn(`engine=${engine} is not one of ${ENGINES.join(', ')}; using auto`);
   }
   if (crop) {
     if (CROP_MODES.includes(crop as CropMode)) opts.crop = crop as CropMode;
@@ -49,7 +49,9 @@ function peopleBoxes(viewer: Viewer): { min: number[]; max: number[] }[] {
 export async function createEnhancer(opts: { bytes: ArrayBuffer; meta: ModelMetadata; viewer: Viewer; name: string;
   options?: EnhancerOptions }): Promise<NnEnhancer> {
   const gl = opts.viewer.renderer.getContext() as WebGL2RenderingContext;
-  return NnEnhancer.create(gl, opts.bytes, opts.meta, {
+  const enhancer = await NnEnhancer.create(gl, opts.bytes, opts.meta, {
     ...optionsFromUrl(), ...opts.options, name: opts.name, people: () => peopleBoxes(opts.viewer),
   });
+  opts.viewer.renderer.resetState(); // the warm-up / engine probe bound its own GL state
+  return enhancer;
 }

@@ -38,7 +38,7 @@ afterAll(() => cleanupTmp());
 describe('enhancement in the viewer (gl engine, fast network)', () => {
   let v: ViewerHandle;
   beforeAll(async () => {
-    v = await openViewer({ assets: [ply], model: model('fast_visible.onnx'), query: { size: '128x128', shadows: '0' } });
+    v = await openViewer({ assets: [ply], model: model('fast_visible.onnx'), query: { size: '128x128', shadows: '0', engine: 'gl' } });
     await v.page.evaluate((c) => window.pointlift.setCamera(c), CAMERA);
   });
   afterAll(async () => { await v?.close(); });
@@ -127,6 +127,11 @@ describe('enhancement in an emulated VR session', () => {
     await v.page.click('#enter-vr');
     await v.page.waitForFunction(() => window.pointlift.state().xr, null, { timeout: 30_000 });
     const read = async () => decodePixels(await v.page.evaluate(() => window.pointlift.readXRPixels()));
+    // the default engine (auto) may be an asynchronous ort one: wait for a finished run in each eye
+    await v.page.waitForFunction(() => {
+      const ms = (window.pointlift.viewer.getEnhancer() as unknown as { msPerEye: number[] }).msPerEye;
+      return ms.length === 2 && ms.every((m) => m > 0);
+    }, null, { timeout: 20_000 });
     const on = await read();
     await v.page.evaluate(() => window.pointlift.setEnhancement(false));
     const off = await read();
@@ -142,12 +147,13 @@ describe('enhancement in an emulated VR session', () => {
 });
 
 describe('models the viewer cannot enhance with', () => {
-  for (const [what, file, message] of [
-    ['an unsupported op', 'bad_unsupported.onnx', /Softmax/],
-    ['a corrupt file', 'bad_corrupt.onnx', /ONNX|protobuf|truncated|model/i],
+  // engine=gl: with auto, ort would run the op gl lacks
+  for (const [what, file, message, engine] of [
+    ['an unsupported op', 'bad_unsupported.onnx', /Softmax/, 'gl'],
+    ['a corrupt file', 'bad_corrupt.onnx', /ONNX|protobuf|truncated|model/i, 'auto'],
   ] as const) {
     it(`${what}: a message, and the splats keep rendering`, async () => {
-      const v = await openViewer({ assets: [ply], model: model(file), query: { size: '96x96', shadows: '0' } });
+      const v = await openViewer({ assets: [ply], model: model(file), query: { size: '96x96', shadows: '0', engine } });
       try {
         const state = await v.page.evaluate(() => window.pointlift.state());
         expect(state.errors.join('\n')).toMatch(message);

@@ -154,6 +154,22 @@ export class GlEngine {
     return unpackNCHW(buf, t.c, t.h, t.w, t);
   }
 
+  /**
+   * Free the network (programs, weights, compiled plans) but keep the texture
+   * pool: when another engine runs the network, the crop passes still use it.
+   */
+  releaseNetwork(): void {
+    const gl = this.gl;
+    if (this.lastOutput) { this.pool.release(this.lastOutput); this.lastOutput = null; }
+    for (const t of this.constTextures) gl.deleteTexture(t);
+    for (const b of this.buffers) gl.deleteBuffer(b);
+    for (const p of this.programs.values()) gl.deleteProgram(p);
+    this.constTextures = [];
+    this.buffers = [];
+    this.programs.clear();
+    this.plans.clear();
+  }
+
   dispose(): void {
     const gl = this.gl;
     this.pool.dispose();

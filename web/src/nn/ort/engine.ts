@@ -33,7 +33,8 @@ async function loadOrt(wasmPaths: string): Promise<typeof OrtTypes> {
   return ort;
 }
 
-async function hasWebGpu(): Promise<boolean> {
+/** Whether navigator.gpu gives an adapter. */
+export async function hasWebGpu(): Promise<boolean> {
   const gpu = (navigator as Navigator & { gpu?: { requestAdapter(): Promise<unknown> } }).gpu;
   if (!gpu) return false;
   try {
@@ -44,6 +45,9 @@ async function hasWebGpu(): Promise<boolean> {
 }
 
 export class OrtEngine {
+  /** the run in flight: a session runs one input at a time (both eyes of XR ask at once) */
+  private queue: Promise<unknown> = Promise.resolve();
+
   private constructor(
     readonly kind: 'ort-webgpu' | 'ort-wasm',
     private ort: typeof OrtTypes,
@@ -68,8 +72,14 @@ export class OrtEngine {
     return engine;
   }
 
-  /** Run on an NCHW float image (batch 1, 3 channels); resolves to the NCHW output. */
-  async run(input: Float32Array, h: number, w: number): Promise<{ data: Float32Array; c: number; h: number; w: number }> {
+  /** Run on an NCHW float image (batch 1, 3 channels); resolves to the NCHW output. Runs queue up. */
+  run(input: Float32Array, h: number, w: number): Promise<{ data: Float32Array; c: number; h: number; w: number }> {
+    const next = this.queue.then(() => this.runNow(input, h, w));
+    this.queue = next.catch(() => undefined);
+    return next;
+  }
+
+  private async runNow(input: Float32Array, h: number, w: number): Promise<{ data: Float32Array; c: number; h: number; w: number }> {
     const ort = this.ort;
     const feeds = { [this.inputName]: new ort.Tensor('float32', input, [1, 3, h, w]) };
     const result = await this.session.run(feeds);
