@@ -42,7 +42,7 @@ def main(argv=None) -> int:
     ap.add_argument("--test", required=True, help="comma-separated test people (subject names)")
     args = ap.parse_args(argv)
     try:
-        parts = split(args.data.resolve(), set(args.test.split(",")))
+        parts = split(args.data.absolute(), set(args.test.split(",")))
     except PointliftError as exc:
         print(f"split: error: {exc}", file=sys.stderr)
         return 2
