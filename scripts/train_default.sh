@@ -66,7 +66,7 @@ echo "+ $EXPORT"; $EXPORT
 EVAL="$PL eval $DATA.test --model $OUT/model.onnx --out $RUN --no-progress"
 echo "+ $EVAL"; $EVAL >/dev/null
 echo "+ $EXPORT"; $EXPORT
-cp "$RUN/grid.png" "$OUT/eval_grid.png"
+# the eval grid stays in $RUN: it shows the test people, whose renders are never shipped
 cp "$RUN/loss.png" "$OUT/loss.png"
 T3=$(date +%s)
 
@@ -94,7 +94,7 @@ ST-LPIPS (alex) of the model is **{ratio['stlpips_alex']:.2f}×** the raw input'
 ST-LPIPS is the shift-tolerant LPIPS of `stlpips-pytorch` (BAPPS-trained trunks), not ImageNet LPIPS.
 
 {(run / 'eval.md').read_text()}
-![input | output | target](eval_grid.png)
+The input | output | target grid is `{run}/grid.png` (not shipped: it shows the test people).
 
 ## Data
 - dataset: `{e['DATA']}` — {len(man.views)} views at {man.size[0]}×{man.size[1]}, depths {sorted({v.depth for v in man.views})} m, seed {man.seed}
