@@ -14,3 +14,15 @@ class PointliftError(Exception):
 def fail(path, problem: str) -> "PointliftError":
     """Build a PointliftError of the form ``PATH: problem``."""
     return PointliftError(f"{path}: {problem}")
+
+
+def read_bytes(path) -> bytes:
+    """The bytes of a user's file, or a PointliftError saying why they cannot be read."""
+    try:
+        return open(path, "rb").read()
+    except FileNotFoundError:
+        raise fail(path, "file not found") from None
+    except IsADirectoryError:
+        raise fail(path, "is a folder, not a file") from None
+    except OSError as exc:
+        raise fail(path, f"cannot read ({exc.strerror})") from None

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import fail
+from ..errors import fail, read_bytes
 from .textures import decode_texture, has_transparency, load_texture
 from .types import Mesh, MeshPart, SkinBinding
 
@@ -281,10 +281,7 @@ class _Reader:
 def _load_document(path: Path):
     import pygltflib
 
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise fail(path, "file not found") from None
+    data = read_bytes(path)
     is_glb = data[:4] == b"glTF"
     if path.suffix.lower() == ".glb" and not is_glb:
         raise fail(path, f"not a GLB file (starts with {data[:8]!r})")

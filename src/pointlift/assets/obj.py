@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import fail
+from ..errors import fail, read_bytes
 from .ply import vertices_have
 from .textures import has_transparency, load_texture
 from .types import Mesh, MeshPart
@@ -113,12 +113,7 @@ def _material_part(name: str, mat: dict, mtl_path, cache: dict) -> MeshPart:
 def read_obj(path) -> Mesh:
     """Read an OBJ (and its MTL libraries and textures) into a Mesh, one part per material."""
     path = Path(path)
-    try:
-        text = path.read_bytes()
-    except FileNotFoundError:
-        raise fail(path, "file not found") from None
-    except OSError as exc:
-        raise fail(path, f"cannot read ({exc.strerror})") from None
+    text = read_bytes(path)
     if b"\0" in text[:4096]:
         raise fail(path, "not an OBJ file (binary content)")
     lines = text.decode("utf-8", errors="replace").splitlines()

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import fail
+from ..errors import fail, read_bytes
 from .types import Mesh, MeshPart, PointCloud
 
 ENCODINGS = ("ascii", "binary_little_endian", "binary_big_endian")
@@ -240,12 +240,7 @@ def vertices_have(n: int) -> str:
 def read_ply(path) -> PointCloud | Mesh:
     """Read a PLY file: a PointCloud, or a Mesh (one part, vertex colours) when it has faces."""
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise fail(path, "file not found") from None
-    except OSError as exc:
-        raise fail(path, f"cannot read ({exc.strerror})") from None
+    data = read_bytes(path)
     encoding, elements, body_start = _parse_header(path, data)
     names = [e.name for e in elements]
     if "vertex" not in names:
