@@ -22,24 +22,23 @@ PERSON_BIAS = 0.85
 """Probability that a crop is centred on a person pixel (from the mask) rather than anywhere."""
 
 
-def load_rgb(path) -> torch.Tensor:
-    """PNG -> float32 CHW RGB in [0, 1]."""
+def _read_png(path, mode: str, what: str) -> np.ndarray:
+    """A PNG as a uint8 array in Pillow ``mode``, or a one-line error naming the file."""
     try:
         with Image.open(path) as im:
-            arr = np.asarray(im.convert("RGB"), dtype=np.uint8)
+            return np.array(im.convert(mode), dtype=np.uint8)
     except (OSError, ValueError) as exc:
-        raise fail(path, f"cannot read image ({exc})") from None
-    return torch.from_numpy(arr.copy()).permute(2, 0, 1).float().div_(255.0)
+        raise fail(path, f"cannot read {what} ({exc})") from None
+
+
+def load_rgb(path) -> torch.Tensor:
+    """PNG -> float32 CHW RGB in [0, 1]."""
+    return torch.from_numpy(_read_png(path, "RGB", "image")).permute(2, 0, 1).float().div_(255.0)
 
 
 def load_mask(path) -> torch.Tensor:
     """8-bit mask PNG -> float32 1HW in [0, 1]."""
-    try:
-        with Image.open(path) as im:
-            arr = np.asarray(im.convert("L"), dtype=np.uint8)
-    except (OSError, ValueError) as exc:
-        raise fail(path, f"cannot read mask ({exc})") from None
-    return torch.from_numpy(arr.copy())[None].float().div_(255.0)
+    return torch.from_numpy(_read_png(path, "L", "mask"))[None].float().div_(255.0)
 
 
 class PairDataset(torch.utils.data.Dataset):
