@@ -31,7 +31,7 @@ def _time(fn, reps):
 def run() -> dict:
     import onnxruntime as ort
 
-    reps = 3 if QUICK else 10
+    reps = 3 if QUICK else 20
     archs = ("paper", "fast")
     torch.manual_seed(0)
     nets = {a: build(a).eval() for a in archs}

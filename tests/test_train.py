@@ -16,7 +16,7 @@ from pointlift.cli import main as cli
 from pointlift.data.dataset import PairDataset
 from pointlift.errors import PointliftError
 from pointlift.export import load_checkpoint
-from pointlift.train import TrainConfig, train
+from pointlift.train import LR_FLOOR, TrainConfig, lr_at, train
 
 REPO = Path(__file__).resolve().parents[1]
 PY = sys.executable
@@ -59,9 +59,21 @@ def test_training_learns_a_trivial_task(tmp_path):
     assert (tmp_path / "run" / "best.pt").exists()
 
 
+def test_cosine_schedule_warms_up_peaks_and_decays_to_the_floor():
+    cfg = TrainConfig(dataset="d", out="o", lr=1e-3)
+    lrs = [lr_at(cfg, s, 100) for s in range(100)]
+    assert lrs[0] == pytest.approx(1e-3 / 5)                  # 5 % warm-up: 5 steps
+    assert max(lrs) == pytest.approx(1e-3) and lrs.index(max(lrs)) == 4
+    assert all(a >= b for a, b in zip(lrs[4:], lrs[5:]))      # monotone decay after the peak
+    assert lrs[-1] == pytest.approx(1e-3 * LR_FLOOR)
+    const = TrainConfig(dataset="d", out="o", lr=1e-3, schedule="constant")
+    assert {lr_at(const, s, 100) for s in range(100)} == {1e-3}
+
+
 def test_resume_is_identical_to_an_uninterrupted_run(data, tmp_path):
     train(_cfg(data, tmp_path / "straight", steps=6, save_every=2))
-    train(_cfg(data, tmp_path / "split", steps=3, save_every=2))
+    with pytest.raises(KeyboardInterrupt):  # stopped half-way through the same (cosine) schedule
+        train(_cfg(data, tmp_path / "split", steps=6, save_every=2), stop_at=3)
     train(_cfg(data, tmp_path / "split", steps=6), resume=True)
     a, ca = _weights(tmp_path / "straight")
     b, cb = _weights(tmp_path / "split")

@@ -74,7 +74,10 @@ class TrainConfig:
     crop: int = 128
     """Training crop size (px, a multiple of the arch stride)."""
     lr: float = 1e-3
-    """Adam learning rate (constant)."""
+    """Adam peak learning rate."""
+    schedule: str = "cosine"
+    """``cosine``: linear warm-up over the first 5 % of steps, then cosine decay to
+    ``lr * LR_FLOOR``; ``constant``: ``lr`` throughout."""
     val_subjects: list | None = None
     """Held-out subjects; None = about 15 % of subjects (at least 1), picked by seed."""
     val_views: int = 16
@@ -93,6 +96,23 @@ class TrainConfig:
     """Show a tqdm progress bar."""
     arch_kwargs: dict = field(default_factory=dict)
     """Extra keyword arguments of the architecture (widths, blocks)."""
+
+
+LR_FLOOR = 0.05
+"""The cosine schedule ends at this fraction of the peak learning rate."""
+SCHEDULES = ("cosine", "constant")
+
+
+def lr_at(cfg: TrainConfig, step: int, total: int) -> float:
+    """Learning rate of optimiser step ``step`` (0-based) of ``total``: a pure
+    function of the step, so a resumed run follows the same curve."""
+    if cfg.schedule == "constant" or total <= 1:
+        return cfg.lr
+    warm = max(1, total // 20)
+    if step < warm:
+        return cfg.lr * (step + 1) / warm
+    t = (step - warm) / max(1, total - 1 - warm)
+    return cfg.lr * (LR_FLOOR + (1 - LR_FLOOR) * 0.5 * (1 + math.cos(math.pi * t)))
 
 
 # --- helpers --------------------------------------------------------------------
@@ -228,8 +248,10 @@ def plot_log(run: Path) -> None:
 
 
 # --- the loop ---------------------------------------------------------------------
-def train(cfg: TrainConfig, resume: bool = False) -> dict:
-    """Train (or continue) the run ``cfg.out``; returns the final run.json dict."""
+def train(cfg: TrainConfig, resume: bool = False, stop_at: int | None = None) -> dict:
+    """Train (or continue) the run ``cfg.out``; returns the final run.json dict.
+    ``stop_at``: behave as if Ctrl-C came during that step (save, raise
+    KeyboardInterrupt) — a run interrupted mid-schedule, on demand."""
     run = Path(cfg.out)
     if resume:
         if not (run / "last.pt").exists():
@@ -258,7 +280,7 @@ def train(cfg: TrainConfig, resume: bool = False) -> dict:
         dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
     main = rank == 0
     try:
-        return _train(cfg, resume, run, device, rank, world, main)
+        return _train(cfg, resume, run, device, rank, world, main, stop_at)
     finally:
         if distributed:
             import torch.distributed as dist
@@ -266,7 +288,7 @@ def train(cfg: TrainConfig, resume: bool = False) -> dict:
             dist.destroy_process_group()
 
 
-def _train(cfg, resume, run, device, rank, world, main) -> dict:
+def _train(cfg, resume, run, device, rank, world, main, stop_at=None) -> dict:
     s = arch_stride(cfg.arch)
     if cfg.crop % s:
         raise PointliftError(f"--crop {cfg.crop} must be a multiple of {s} (the stride of {cfg.arch})")
@@ -386,10 +408,14 @@ def _train(cfg, resume, run, device, rank, world, main) -> dict:
                 out = net(x)
                 loss, parts = loss_fn(out.float(), y)
             opt.zero_grad(set_to_none=True)
+            for group in opt.param_groups:
+                group["lr"] = lr_at(cfg, step, total)
             scaler.scale(loss).backward()
             scaler.step(opt)
             scaler.update()
             step += 1
+            if step == stop_at:
+                stop["flag"] = True
             now = time.perf_counter()
             dt, t_last = now - t_last, now
             wall += dt

@@ -18,7 +18,9 @@ def add_arguments(p) -> None:
     length.add_argument("--epochs", type=float, help="passes over the training views")
     p.add_argument("--batch", type=int, default=8, help="crops per process per step (default 8)")
     p.add_argument("--crop", type=int, default=128, help="crop size in px, a multiple of the stride (default 128)")
-    p.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (default 1e-3)")
+    p.add_argument("--lr", type=float, default=1e-3, help="Adam peak learning rate (default 1e-3)")
+    p.add_argument("--schedule", default="cosine", choices=("cosine", "constant"),
+                   help="learning rate over the run: cosine (5 %% warm-up, decay to 5 %% of --lr; default) or constant")
     p.add_argument("--val-subjects", metavar="A,B",
                    help="held-out subjects for validation ('none': no hold-out); default ~15%% of subjects")
     p.add_argument("--val-views", type=int, default=16, help="held-out views per validation (default 16)")
@@ -47,7 +49,7 @@ def run(args) -> int:
         raise PointliftError("--steps must be >= 1")
     cfg = TrainConfig(
         dataset=args.dataset, out=args.out, arch=args.arch, loss=args.loss, steps=args.steps,
-        epochs=args.epochs, batch=args.batch, crop=args.crop, lr=args.lr, val_subjects=val,
+        epochs=args.epochs, batch=args.batch, crop=args.crop, lr=args.lr, schedule=args.schedule, val_subjects=val,
         val_views=args.val_views, save_every=args.save_every, device=args.device, seed=args.seed,
         workers=args.workers, progress=not args.no_progress)
     info = train(cfg, resume=args.resume)

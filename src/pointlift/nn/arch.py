@@ -8,18 +8,19 @@ are multiples of ``STRIDES[arch]``:
   residual blocks of 32; UpLayers (nearest x2 + ConvLayer) to 16 and 8 with the
   additive skips of the table (X + Y3, X + Y2, X + Y1); reflection pad + 9x9
   conv to 3. 108 771 parameters, 6.5 GMAC at 720x720. Exports at opset 9.
-- ``fast``: our design for latency (0.68 GMAC at 720x720, ~73 k parameters).
+- ``fast``: our design for latency (0.80 GMAC at 720x720, ~78 k parameters).
   Space-to-depth by 8 first, so the context work happens at 1/8 resolution
   (1x1 patch embedding, a 3x3 conv, two residual blocks); an ICNR-initialised
-  3x3 conv + depth-to-space by 2 brings the context to 1/4, where it is mixed
-  with the 4x4 cell's own input pixels (space-to-depth by 4, 1x1 conv); an
-  ICNR-initialised 1x1 conv + depth-to-space by 4 gives 4 context channels at
-  full resolution, and a tiny per-pixel MLP (1x1 convs, shared by all pixels,
-  which is what makes hole filling learnable quickly) turns each pixel's RGB +
-  context into an RGB delta. Output = ``clip(input + delta, 0, 1)`` with the
-  last conv zero-initialised, so an untrained net is exactly the identity. No
-  normalisation layers; the ONNX graph uses only Conv, Relu, Add, Concat,
-  SpaceToDepth, DepthToSpace and Clip, all of which a WebGL2 shader engine runs.
+  3x3 conv + depth-to-space by 2 brings the context to 1/4, where a two-layer
+  1x1 MLP sees it together with its 4x4 cell's own 48 input values (space-to-
+  depth by 4) and predicts a delta for those 48 values. The delta is added in
+  that layout and one depth-to-space by 4 gives the image: nothing but layout
+  ops and the final clip touches full resolution, which is where an earlier
+  per-pixel full-resolution head spent 60 % of the time in onnxruntime.
+  Output = ``clip(input + delta, 0, 1)`` with the last conv zero-initialised,
+  so an untrained net is exactly the identity. No normalisation layers; the
+  ONNX graph uses only Conv, Relu, Add, Concat, SpaceToDepth, DepthToSpace and
+  Clip, all of which a WebGL2 shader engine runs.
 
 Space-to-depth / depth-to-space here follow the ONNX definitions
 (``SpaceToDepth`` and ``DepthToSpace`` in DCR mode, channel index =
@@ -187,13 +188,14 @@ def icnr_(weight: torch.Tensor, block: int, scale: float = 1.0) -> None:
 
 
 class FastNet(nn.Module):
-    """Latency-first enhancer: context at 1/8 and 1/4 resolution, a tiny
-    per-pixel MLP at full resolution, global residual on the input."""
+    """Latency-first enhancer: context at 1/8 resolution, a per-cell MLP at 1/4
+    resolution over the 4x4 cell's own pixels, global residual on the input.
+    Nothing runs at full resolution but the two layout ops and the clip."""
 
     arch = "fast"
     stride = STRIDES["fast"]
 
-    def __init__(self, width: int = 32, blocks: int = 2, mid: int = 16, ctx: int = 4, hidden: int = 8):
+    def __init__(self, width: int = 32, blocks: int = 2, mid: int = 16, hidden: int = 64):
         super().__init__()
         self.down8 = SpaceToDepth(8)
         self.down4 = SpaceToDepth(4)
@@ -205,16 +207,13 @@ class FastNet(nn.Module):
         )
         self.up2 = nn.Conv2d(width, mid * 4, 3, padding=1)  # -> depth-to-space 2 -> mid @ 1/4
         self.shuffle2 = DepthToSpace(2)
-        self.mix4 = nn.Conv2d(mid + 3 * 16, mid, 1)         # context + the 4x4 cell's own pixels
-        self.up4 = nn.Conv2d(mid, ctx * 16, 1)              # -> depth-to-space 4 -> ctx @ full res
+        # per 4x4 cell: context + the cell's 48 input values -> hidden -> a delta for its 48 values
+        self.mix = nn.Conv2d(mid + 3 * 16, hidden, 1)
+        self.out = nn.Conv2d(hidden, 3 * 16, 1)
         self.shuffle4 = DepthToSpace(4)
-        # per pixel: its own RGB + the context -> hidden -> RGB delta (shared by all pixels)
-        self.pix = nn.Conv2d(3 + ctx, hidden, 1)
-        self.out = nn.Conv2d(hidden, 3, 1)
         icnr_(self.up2.weight, 2)
-        icnr_(self.up4.weight, 4)
         nn.init.zeros_(self.out.weight)  # zero start: output == input
-        for conv in (self.up2, self.up4, self.out):
+        for conv in (self.up2, self.out):
             nn.init.zeros_(conv.bias)
         for _, b in self.blocks:  # residual branches start small (stable, identity-like)
             b.weight.data.mul_(0.1)
@@ -225,10 +224,10 @@ class FastNet(nn.Module):
         for a, b in self.blocks:
             h = F.relu(h + b(F.relu(a(h))))
         h = F.relu(self.shuffle2(self.up2(h)))
-        h = F.relu(self.mix4(torch.cat([h, self.down4(x)], dim=1)))
-        c = self.shuffle4(self.up4(h))
-        h = F.relu(self.pix(torch.cat([x, c], dim=1)))
-        return clamp01(x + self.out(h))
+        x4 = self.down4(x)
+        h = F.relu(self.mix(torch.cat([h, x4], dim=1)))
+        # the residual is added in the space-to-depth layout: depth-to-space(x4) == x
+        return clamp01(self.shuffle4(x4 + self.out(h)))
 
 
 # --- factory and counters ---------------------------------------------------
