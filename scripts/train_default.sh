@@ -26,7 +26,7 @@ SEED=${SEED:-0}
 if $PY -c 'import torch,sys; sys.exit(0 if torch.cuda.is_available() else 1)'; then
   HW=cuda; : "${SIZE:=720}" "${VIEWS:=500}" "${STEPS:=60000}" "${BATCH:=16}" "${CROP:=256}" "${LR:=5e-4}"
 else
-  HW=cpu;  : "${SIZE:=720}" "${VIEWS:=25}" "${STEPS:=4000}" "${BATCH:=8}" "${CROP:=128}" "${LR:=1e-3}"
+  HW=cpu;  : "${SIZE:=720}" "${VIEWS:=25}" "${STEPS:=4000}" "${BATCH:=8}" "${CROP:=128}" "${LR:=5e-4}"
 fi
 if [ "${TINY:-0}" = 1 ]; then  # a few minutes end to end: proves the pipeline, not the model
   SIZE=64 VIEWS=1 STEPS=4 BATCH=2 CROP=32
@@ -106,7 +106,7 @@ The input | output | target grid is `{run}/grid.png` (not shipped: it shows the 
 - sources and licences: see ../shared/data/humans/README.md (CC0 / CC-BY); the pairs themselves are not shipped
 
 ## Training
-- loss `{info['loss']}`, Adam lr {info['lr']}, batch {info['batch']} × {info['world_size']} process(es), crops {info['crop']} px
+- loss `{info['loss']}`, Adam lr {info['lr']} ({info['config'].get('schedule', 'constant')} schedule), batch {info['batch']} × {info['world_size']} process(es), crops {info['crop']} px
 - {info['step']} steps ({info['epochs']} epochs over {info['train_views']} training views); best validation step {info['best_step']} (ST-LPIPS {info['best_val']:.4f} vs input {info['val_baseline']:.4f})
 - hardware: {info['hardware']} ({e['HW']})
 - wall time: generation {int(e['T_GEN'])} s, training {int(e['T_TRAIN'])} s (this invocation; {info['wall_s']:.0f} s of training steps in total), evaluation + export {int(e['T_EVAL'])} s

@@ -55,6 +55,9 @@ def test_training_learns_a_trivial_task(tmp_path):
     rows = list(csv.DictReader(open(tmp_path / "run" / "log.csv")))
     assert [int(r["step"]) for r in rows] == list(range(1, 21))
     assert rows[-1]["val_stlpips_alex"] != ""
+    cfg = TrainConfig(**info["config"])
+    assert [float(r["lr"]) for r in rows] == pytest.approx([lr_at(cfg, s, 20) for s in range(20)])
+    assert all(float(r["grad_norm"]) > 0 for r in rows)  # the norm before clipping, per step
     assert (tmp_path / "run" / "loss.png").stat().st_size > 1000
     assert (tmp_path / "run" / "best.pt").exists()
 

@@ -78,6 +78,9 @@ class TrainConfig:
     schedule: str = "cosine"
     """``cosine``: linear warm-up over the first 5 % of steps, then cosine decay to
     ``lr * LR_FLOOR``; ``constant``: ``lr`` throughout."""
+    clip_grad: float = 0.5
+    """Gradients are scaled down to this global L2 norm when larger (the fast net's norm is
+    ~0.07 per step on 8 crops of 128², with spikes to 0.3 early)."""
     val_subjects: list | None = None
     """Held-out subjects; None = about 15 % of subjects (at least 1), picked by seed."""
     val_views: int = 16
@@ -411,6 +414,9 @@ def _train(cfg, resume, run, device, rank, world, main, stop_at=None) -> dict:
             for group in opt.param_groups:
                 group["lr"] = lr_at(cfg, step, total)
             scaler.scale(loss).backward()
+            scaler.unscale_(opt)
+            # a norm-free net has no brake of its own: one bad batch must not undo the run
+            grad_norm = torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.clip_grad)
             scaler.step(opt)
             scaler.update()
             step += 1
@@ -419,7 +425,8 @@ def _train(cfg, resume, run, device, rank, world, main, stop_at=None) -> dict:
             now = time.perf_counter()
             dt, t_last = now - t_last, now
             wall += dt
-            values = {"loss": float(loss.detach()), **{k: float(v.detach()) for k, v in parts.items()}}
+            values = {"loss": float(loss.detach()), **{k: float(v.detach()) for k, v in parts.items()},
+                      "grad_norm": float(grad_norm), "lr": lr_at(cfg, step - 1, total)}
             if world > 1:
                 values = _mean_across(values, device)
                 stop["flag"] = _any_across(stop["flag"], device)

@@ -19,6 +19,8 @@ def add_arguments(p) -> None:
     p.add_argument("--batch", type=int, default=8, help="crops per process per step (default 8)")
     p.add_argument("--crop", type=int, default=128, help="crop size in px, a multiple of the stride (default 128)")
     p.add_argument("--lr", type=float, default=1e-3, help="Adam peak learning rate (default 1e-3)")
+    p.add_argument("--clip-grad", type=float, default=0.5, metavar="NORM",
+                   help="scale gradients down to this global L2 norm when larger (default 0.5)")
     p.add_argument("--schedule", default="cosine", choices=("cosine", "constant"),
                    help="learning rate over the run: cosine (5 %% warm-up, decay to 5 %% of --lr; default) or constant")
     p.add_argument("--val-subjects", metavar="A,B",
@@ -49,7 +51,7 @@ def run(args) -> int:
         raise PointliftError("--steps must be >= 1")
     cfg = TrainConfig(
         dataset=args.dataset, out=args.out, arch=args.arch, loss=args.loss, steps=args.steps,
-        epochs=args.epochs, batch=args.batch, crop=args.crop, lr=args.lr, schedule=args.schedule, val_subjects=val,
+        epochs=args.epochs, batch=args.batch, crop=args.crop, lr=args.lr, schedule=args.schedule, clip_grad=args.clip_grad, val_subjects=val,
         val_views=args.val_views, save_every=args.save_every, device=args.device, seed=args.seed,
         workers=args.workers, progress=not args.no_progress)
     info = train(cfg, resume=args.resume)
