@@ -138,3 +138,15 @@ def test_imagenet_vgg_path_runs_when_weights_are_present(tmp_path, monkeypatch):
     fn = metrics._make("vgg")
     a, b = torch.rand(1, 3, 32, 32), torch.rand(1, 3, 32, 32)
     assert float(fn(a, a)) == 0.0 and float(fn(a, b)) > 0
+
+
+def test_clip_gradient_only_leads_saturated_values_back_into_range():
+    from pointlift.nn.arch import clamp01
+
+    y = torch.tensor([-0.5, -0.5, 0.5, 0.5, 1.5, 1.5], requires_grad=True)
+    g = torch.tensor([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0])  # descent moves y by -g
+    out = clamp01(y)
+    assert out.tolist() == [0.0, 0.0, 0.5, 0.5, 1.0, 1.0]
+    out.backward(g)
+    # below 0: only the gradient that raises y; inside: all; above 1: only the one that lowers y
+    assert y.grad.tolist() == [-1.0, 0.0, -1.0, 1.0, 0.0, 1.0]

@@ -98,14 +98,31 @@ class DepthToSpace(nn.Module):
         return depth_to_space(x, self.block)
 
 
+class _ClampBackIntoRange(torch.autograd.Function):
+    """Clip to [0, 1]; backward passes a saturated value's gradient only when the step
+    it implies (``y -= lr * g``) moves the value back towards the range."""
+
+    @staticmethod
+    def forward(ctx, y):
+        ctx.save_for_backward(y)
+        return torch.clamp(y, 0.0, 1.0)
+
+    @staticmethod
+    def backward(ctx, g):
+        (y,) = ctx.saved_tensors
+        keep = ((y >= 0) & (y <= 1)) | ((y > 1) & (g > 0)) | ((y < 0) & (g < 0))
+        return g * keep
+
+
 def clamp01(y: torch.Tensor) -> torch.Tensor:
-    """Clip to [0, 1]. While training, the gradient passes as if unclipped
-    (straight-through), so saturated pixels still learn their way back; the
-    exported graph is a plain Clip."""
-    c = torch.clamp(y, 0.0, 1.0)
+    """Clip to [0, 1]. While training, a saturated pixel still gets the gradient that
+    brings it back into range (so it can learn its way out), but never one that pushes
+    it further out: the loss cannot see how far out it is, and a plain straight-through
+    clip let the white background's values grow without bound until the run diverged.
+    The exported graph is a plain Clip."""
     if torch.is_grad_enabled() and y.requires_grad and not torch.onnx.is_in_onnx_export():
-        return y + (c - y).detach()
-    return c
+        return _ClampBackIntoRange.apply(y)
+    return torch.clamp(y, 0.0, 1.0)
 
 
 # --- paper (Table 1) --------------------------------------------------------
