@@ -426,7 +426,7 @@ def _train(cfg, resume, run, device, rank, world, main, stop_at=None) -> dict:
             dt, t_last = now - t_last, now
             wall += dt
             values = {"loss": float(loss.detach()), **{k: float(v.detach()) for k, v in parts.items()},
-                      "grad_norm": float(grad_norm), "lr": lr_at(cfg, step - 1, total)}
+                      "grad_norm": float(grad_norm), "lr": opt.param_groups[0]["lr"]}
             if world > 1:
                 values = _mean_across(values, device)
                 stop["flag"] = _any_across(stop["flag"], device)
