@@ -1,5 +1,7 @@
 """Loss ablation (Table 3): each loss combination trains the fast net for the same short
 budget on the same pairs; every model is scored on held-out people by `pointlift eval`.
+One more row trains the paper net with the default loss on that budget, so the two
+architectures are compared at equal training.
 
 Combinations that need ImageNet weights (lpips, vgg, npbg) run only when those files
 are in torch's hub cache; otherwise they are listed as skipped, and the offline
@@ -43,7 +45,7 @@ def _dataset() -> Path:
 def run() -> dict:
     from pointlift.evaluate import evaluate
     from pointlift.nn import metrics
-    from pointlift.nn.losses import parse_loss
+    from pointlift.nn.losses import DEFAULT_LOSS, parse_loss
     from pointlift.train import TrainConfig, train
 
     data = _dataset()
@@ -52,27 +54,30 @@ def run() -> dict:
     shutil.rmtree(work, ignore_errors=True)
     names = metrics.default_metrics()
     rows, notes, baseline = [], [], None
-    for spec in TABLE3 + [s for s in OFFLINE if s not in TABLE3]:
+    runs = [("fast", s) for s in TABLE3 + [s for s in OFFLINE if s not in TABLE3]] + [("paper", DEFAULT_LOSS)]
+    for arch, spec in runs:
         missing = [n for n, _ in parse_loss(spec) if not metrics.available(n)]
         if missing:
             notes.append(f"skipped {spec}: no ImageNet weights for {', '.join(missing)} "
                          f"(expected e.g. {metrics.imagenet_weights_path(metrics.IMAGENET[missing[0]])})")
             continue
-        run_dir = work / spec.replace("+", "_")
-        train(TrainConfig(dataset=str(data), out=str(run_dir), loss=spec, steps=steps, batch=4, crop=64,
+        run_dir = work / f"{arch}_{spec.replace('+', '_').replace(':', '_')}"
+        train(TrainConfig(dataset=str(data), out=str(run_dir), arch=arch, loss=spec, steps=steps, batch=4, crop=64,
                           lr=1e-3, val_subjects=VAL, val_views=8, save_every=max(1, steps // 3),
                           progress=False))
         res = evaluate(data, run_dir, metric_names=names, progress=False)
         t = res["table"]
         if baseline is None:
-            baseline = {"loss": "baseline (input)", **{res["labels"][n]: round(t["baseline"]["all"][n], 4) for n in names}}
+            baseline = {"arch": "", "loss": "baseline (input)", **{res["labels"][n]: round(t["baseline"]["all"][n], 4) for n in names}}
             rows.append(baseline)
-        rows.append({"loss": spec, **{res["labels"][n]: round(t["model"]["all"][n], 4) for n in names},
+        rows.append({"arch": arch, "loss": spec, **{res["labels"][n]: round(t["model"]["all"][n], 4) for n in names},
                      "ST-LPIPS vs input": round(t["ratio"]["all"]["stlpips_alex"], 3),
                      "ST-LPIPS 1 m vs input": round(t["ratio"].get("1m", {}).get("stlpips_alex", float("nan")), 3)})
-    notes.insert(0, f"fast arch, {steps} steps of batch 4 × 64² crops each, Adam 1e-3, seed 0; dataset {data}; "
+    notes.insert(0, f"{steps} steps of batch 4 × 64² crops each, Adam 1e-3, seed 0; dataset {data}; "
                     f"held-out {', '.join(VAL)}; scores of the exported ONNX over all held-out views")
-    return {"name": "ablation", "title": "Loss ablation (Table 3), same short budget per loss", "rows": rows,
+    notes.insert(1, "fast starts as the identity (zero-initialised last layer on a global residual), paper from "
+                    "random weights: the shorter the budget, the more the paper row shows its start")
+    return {"name": "ablation", "title": "Loss ablation (Table 3) and paper vs fast, same short budget per row", "rows": rows,
             "notes": notes}
 
 
