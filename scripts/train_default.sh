@@ -26,10 +26,13 @@ SEED=${SEED:-0}
 if $PY -c 'import torch,sys; sys.exit(0 if torch.cuda.is_available() else 1)'; then
   HW=cuda; : "${SIZE:=720}" "${VIEWS:=500}" "${STEPS:=60000}" "${BATCH:=16}" "${CROP:=256}" "${LR:=5e-4}"
 else
-  HW=cpu;  : "${SIZE:=720}" "${VIEWS:=25}" "${STEPS:=4000}" "${BATCH:=8}" "${CROP:=128}" "${LR:=5e-4}"
+  # two one-thread gloo processes of batch 4 (global batch 8) train ~25 % faster than one
+  # process on two threads; validation every 1000 steps keeps its share of the time small
+  HW=cpu;  : "${SIZE:=720}" "${VIEWS:=25}" "${STEPS:=6000}" "${BATCH:=4}" "${CROP:=128}" "${LR:=5e-4}" \
+             "${NPROC:=$(( $(nproc) >= 2 ? 2 : 1 ))}" "${SAVE_EVERY:=1000}"
 fi
 if [ "${TINY:-0}" = 1 ]; then  # a few minutes end to end: proves the pipeline, not the model
-  SIZE=64 VIEWS=1 STEPS=4 BATCH=2 CROP=32
+  SIZE=64 VIEWS=1 STEPS=4 BATCH=2 CROP=32 NPROC=1 SAVE_EVERY=1
   TEST_SUBJECTS=m_young_caucasian_tall,anny_m_young_african_muscular
   SUBJECTS=${SUBJECTS:-"$HUMANS/makehuman/f_old_caucasian_slim $HUMANS/makehuman/f_young_asian $HUMANS/makehuman/m_young_caucasian_tall $HUMANS/anny/anny_child.glb $HUMANS/anny/anny_f_young_caucasian.glb $HUMANS/anny/anny_m_young_african_muscular.glb"}
 fi

@@ -30,7 +30,10 @@ describe('1 M points', () => {
       await page.waitForTimeout(50);
     }
     expect(seen.progress).toBe(true);
-    expect(seen.frames.size).toBeGreaterThan(3);
+    // a parse on the main thread would block our polls until it ends: at most two frame
+    // counts seen (before, after). Three or more mean frames were drawn during the parse;
+    // more are not required, a loaded machine draws few.
+    expect(seen.frames.size).toBeGreaterThan(2);
     const state = await page.evaluate(() => window.pointlift.state());
     expect(state.people[0]).toMatchObject({ name: 'million.ply', points: 1_000_000 });
     expect(errors).toEqual([]);
