@@ -130,7 +130,7 @@ def test_extra_fields_counts_and_ascii_float_colours(tmp_path):
     assert by["pcd/xyz_only.pcd"]["colors"] == [0.5] * 6
     assert by["pcd/organised_nan.pcd"]["count"] == 41 and by["pcd/organised_nan.pcd"]["frame"] == "optical"
     # every refused file fails with a one-line message that names it
-    assert len(refused) == 25
+    assert len(refused) == 26
     for case in refused:
         with pytest.raises(PointliftError) as err:
             read_pcd(out / case["file"])

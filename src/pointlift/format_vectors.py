@@ -282,6 +282,11 @@ def pcd_cases(out: Path) -> tuple[list[dict], list[dict]]:
             b"VERSION 2.0\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nPOINTS 1\nDATA ascii\n1 2 3\n",
         ),
         ("not_a_pcd.pcd", b"\x89PNG\r\n\x1a\n garbage\n"),
+        (  # finite as a double, infinite as the float32 the points are turned in
+            "viewpoint_float32_overflow.pcd",
+            b"VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nVIEWPOINT 1e39 0 0 1 0 0 0\n"
+            b"POINTS 1\nDATA ascii\n1 2 3\n",
+        ),
     ]
     refused = []
     for name, data in broken:

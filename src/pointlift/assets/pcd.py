@@ -38,6 +38,7 @@ from .types import PointCloud
 
 DATA_KINDS = ("ascii", "binary", "binary_compressed")
 _SIZES = {"F": (4, 8), "I": (1, 2, 4, 8), "U": (1, 2, 4, 8)}
+F32_MAX = float(np.finfo(np.float32).max)
 _KEYS = ("VERSION", "FIELDS", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWPOINT", "POINTS", "DATA")
 _COLOR_FIELDS = ("rgb", "rgba")
 _NORMAL_FIELDS = ("normal_x", "normal_y", "normal_z")
@@ -165,8 +166,9 @@ def parse_header(path: Path | str, data: bytes) -> PcdHeader:
             viewpoint = tuple(float(w) for w in values["VIEWPOINT"])
         except ValueError:
             viewpoint = ()
-        if len(viewpoint) != 7 or not all(np.isfinite(viewpoint)):
-            raise fail(path, "PCD VIEWPOINT must be 7 numbers (tx ty tz qw qx qy qz)")
+        # finite as float32 too: the viewpoint is turned with the points, in their precision
+        if len(viewpoint) != 7 or not all(abs(v) <= F32_MAX for v in viewpoint):
+            raise fail(path, "PCD VIEWPOINT must be 7 finite float32 numbers (tx ty tz qw qx qy qz)")
     kind = values["DATA"][0].lower() if values["DATA"] else ""
     if kind not in DATA_KINDS:
         raise fail(path, f"unknown PCD DATA {kind or '(none)'!r} (expected ascii, binary or binary_compressed)")

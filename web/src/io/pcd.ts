@@ -151,8 +151,9 @@ export function parsePcd(buffer: ArrayBuffer, name = 'cloud.pcd', onProgress?: (
   for (const f of [...xyz, ...nrmF, rgbF]) {
     if (f && f.count !== 1) throw fail(`PCD field '${f.name}' has COUNT ${f.count} (must be 1)`);
   }
+  // finite as float32 too: the viewpoint is turned with the points, in their precision
   const vp = h.VIEWPOINT?.map(Number);
-  if (vp && (vp.length !== 7 || vp.some((v) => !Number.isFinite(v))))
+  if (vp && (vp.length !== 7 || vp.some((v) => !Number.isFinite(Math.fround(v)))))
     throw fail(`bad PCD VIEWPOINT '${h.VIEWPOINT.join(' ')}'`);
 
   // value j (0, 1, 2 of x y z / normals; 0 of rgb) of point i, from whichever layout holds the body
