@@ -31,6 +31,7 @@ subjects, canonical order) starting at the k-th and writes
 from __future__ import annotations
 
 import io
+import itertools
 import json
 import math
 import os
@@ -51,8 +52,9 @@ from ..atomic import atomic_path, atomic_write
 from ..config_cli import option
 from ..errors import PointliftError, fail
 from ..splat.params import SplatParams
-from .cameras import DEPTHS, ELEVATION_RANGE, FOV_Y_DEG, ring_camera
+from .cameras import DEPTHS, ELEVATION_RANGE, FOV_Y_DEG, Camera, ring_camera
 from .manifest import FORMAT_VERSION, Manifest, SubjectRecord, ViewRecord
+from .variation import Draw, draw_cloud
 
 if TYPE_CHECKING:
     from concurrent.futures import Future
@@ -61,7 +63,6 @@ if TYPE_CHECKING:
     from ..assets.load import Subject
     from ..assets.types import Mesh, PointCloud
     from ..splat.render import Renderer
-    from .cameras import Camera
 
 PNG_OPTIONS: dict[str, Any] = {"format": "PNG", "compress_level": 1}
 """Fixed Pillow options: the same pixels always give the same bytes. zlib level 1 is
@@ -84,6 +85,41 @@ def parse_depths(text: str) -> list[float]:
     if not depths or min(depths) <= 0:
         raise argparse.ArgumentTypeError(f"depths must be positive metres, not {text!r}")
     return depths
+
+
+def _parse_levels(text: str) -> tuple[int, ...]:
+    """``--points-levels 10000,30000``: positive point counts."""
+    import argparse
+
+    try:
+        levels = tuple(int(float(x)) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected point counts such as 10000,30000, not {text!r}") from None
+    if not levels or min(levels) <= 0:
+        raise argparse.ArgumentTypeError(f"point counts must be positive, not {text!r}")
+    return levels
+
+
+def _parse_range(text: str) -> tuple[int, int]:
+    """``--points-range 10000,300000``: LO <= HI, both positive."""
+    import argparse
+
+    levels = _parse_levels(text)
+    if len(levels) != 2 or levels[0] > levels[1]:
+        raise argparse.ArgumentTypeError(f"expected LO,HI with LO <= HI, not {text!r}")
+    return (levels[0], levels[1])
+
+
+def _parse_fraction(text: str) -> float:
+    import argparse
+
+    try:
+        p = float(text)
+    except ValueError:
+        p = -1.0
+    if not 0 <= p <= 1:
+        raise argparse.ArgumentTypeError(f"expected a fraction in [0, 1], not {text!r}")
+    return p
 
 
 SHARD_MANIFEST = re.compile(r"^manifest\.shard-(\d+)-of-(\d+)\.json$")
@@ -112,6 +148,24 @@ class GenerateConfig:
         default_factory=SplatParams, parse=str, metavar="PARAMS.json|MODEL.onnx", show_default="SplatParams defaults"
     )
     """Splat size law and shading; a model's metadata works too."""
+    points_range: tuple | None = option(None, parse=_parse_range, metavar="LO,HI", group="density")
+    """Input points per view (or track), log-uniform in [LO, HI], seeded (data/variation.py)."""
+    points_levels: tuple | None = option(None, parse=_parse_levels, metavar="N,N,...", group="density")
+    """Every camera at each of these input densities (the density table of ``eval``)."""
+    estimated_normals: float = option(0.0, parse=_parse_fraction, metavar="P")
+    """Fraction of views whose normals are estimated from the input cloud, as the viewer does."""
+    noise: float = option(0.0, parse=_parse_fraction, metavar="P")
+    """Fraction of views with depth-sensor noise (ray jitter, colour noise, dropout patches)."""
+    lit: float = option(0.0, parse=_parse_fraction, metavar="P")
+    """Fraction of views with the lighting on (input and target)."""
+    orbit: float | None = option(None, metavar="DEG")
+    """Each depth ring is one track: frame k turned by k x DEG (one input draw, elevation fixed)."""
+    frame_dt: float = option(0.0, metavar="S")
+    """Animation time step per frame of a track (a walking skinned person: 1/72)."""
+    stereo: float = option(0.0, metavar="M")
+    """Every camera as a left/right pair of eyes M metres apart (0.063) sharing one input draw."""
+    pair_step: float = option(0.0, metavar="DEG")
+    """Every camera gets a second frame turned by 0.25-DEG degrees (pairs for the temporal loss)."""
     seed: int = 0
     """Seed of the sampling and the cameras."""
     time: float = option(0.0, metavar="T")
@@ -126,6 +180,14 @@ class GenerateConfig:
             raise PointliftError(f"--input-fraction must be in (0, 1], not {self.input_fraction}")
         if self.input_points is not None and self.input_points <= 0:
             raise PointliftError(f"--input-points must be positive, not {self.input_points}")
+        if (self.points_range or self.points_levels) and (self.input_fraction or self.input_points):
+            raise PointliftError("give --points-range or --points-levels instead of --input-points/--input-fraction")
+        if sum(bool(x) for x in (self.orbit is not None, self.stereo, self.pair_step)) > 1:
+            raise PointliftError("give one of --orbit, --stereo and --pair-step")
+        if self.frame_dt and self.orbit is None:
+            raise PointliftError("--frame-dt steps the frames of an --orbit track (--orbit 0: a still camera)")
+        if self.stereo < 0 or self.pair_step < 0:
+            raise PointliftError("--stereo and --pair-step must not be negative")
         if self.views_per_depth <= 0 or self.size <= 0:
             raise PointliftError("--views-per-depth and --size must be positive")
         depths = sorted({float(d) for d in self.depths})
@@ -133,8 +195,28 @@ class GenerateConfig:
             raise PointliftError(f"depths must be positive metres, not {list(self.depths)}")
         self.depths = tuple(depths)
 
+    def sample_points(self) -> int | None:
+        """Sparse samples drawn per subject: the most any view takes (None: the default rule)."""
+        if self.points_range:
+            return int(self.points_range[1])
+        if self.points_levels:
+            return int(max(self.points_levels))
+        return self.input_points
+
+    def frames_per_camera(self) -> int:
+        """Views each planned camera becomes: one per density level, two for a stereo or temporal pair."""
+        return len(self.points_levels or (None,)) * (2 if self.stereo or self.pair_step else 1)
+
+    def varies(self) -> bool:
+        """True when views draw their input (``data/variation.py``) rather than all using one cloud."""
+        return bool(self.points_range or self.points_levels or self.estimated_normals or self.noise or self.lit)
+
     def input_spec(self) -> dict:
         """The manifest's ``input_points``: the rule each kind of subject followed."""
+        if self.points_range:
+            return {"range": list(self.points_range)}
+        if self.points_levels:
+            return {"levels": list(self.points_levels)}
         if self.input_fraction is not None:
             return {"fraction": self.input_fraction}
         if self.input_points is not None:
@@ -151,6 +233,18 @@ class GenerateConfig:
             "seed": self.seed,
             "time": self.time,
             "fov_y_deg": self.fov_y_deg,
+            # the variation settings, only when used: folders made before they existed still resume
+            **{k: v for k, v in self._variation().items() if v},
+        }
+
+    def _variation(self) -> dict:
+        return {
+            "estimated_normals": self.estimated_normals,
+            "noise": self.noise,
+            "lit": self.lit,
+            "orbit": self.orbit is not None and [self.orbit, self.frame_dt],
+            "stereo": self.stereo,
+            "pair_step": self.pair_step,
         }
 
 
@@ -165,12 +259,15 @@ class Scene:
     target_mesh: Mesh | None = None  # None for clouds
     target_cloud: PointCloud | None = None  # dense PointCloud when there is no mesh
     target_params: SplatParams | None = None
+    drawn: tuple | None = None  # (draw, the cloud drawn): frames of one track reuse it
 
 
 @dataclass
 class ViewJob:
     record: ViewRecord
     subject_index: int
+    draw: Draw | None = None  # how the input cloud is drawn (None: the scene's sparse cloud as it is)
+    eye: tuple = (0.0, 0.0, 0.0)  # the sensor of the draw's noise: its track's first camera
 
 
 # --- seeds and cameras -----------------------------------------------------------------
@@ -185,38 +282,102 @@ def view_angles(seed: int, subject_index: int, depth: float, number: int) -> tup
     return float(rng.uniform(0.0, 360.0)), float(rng.uniform(*ELEVATION_RANGE))
 
 
+def pair_turn(seed: int, subject_index: int, depth: float, number: int, step: float) -> float:
+    """The second frame's turn (deg) of a temporal pair: 0.25-``step`` degrees either way."""
+    rng = np.random.default_rng([seed, subject_index, int(round(depth * 1000)), number, 2])
+    return float(rng.choice([-1.0, 1.0]) * rng.uniform(min(0.25, step), step))
+
+
 def view_id(subject: str, depth: float, number: int) -> str:
     return f"{subject}_d{depth:g}_{number:04d}"
 
 
+def _frames(cfg: GenerateConfig, index: int, depth: float, k: int, az: float, el: float) -> list[tuple[str, float, float, float]]:
+    """(id suffix, azimuth, elevation, eye offset) of each frame of one camera."""
+    if cfg.stereo:
+        b = cfg.stereo / 2
+        return [("_L", az, el, -b), ("_R", az, el, b)]
+    if cfg.pair_step:
+        return [("", az, el, 0.0), ("_b", az + pair_turn(cfg.seed, index, depth, k, cfg.pair_step), el, 0.0)]
+    return [("", az, el, 0.0)]
+
+
 def plan_views(scenes_meta: list[tuple[str, int, np.ndarray]], cfg: GenerateConfig) -> list[ViewJob]:
-    """Every view of the job in canonical order: subject, depth, number."""
+    """Every view of the job in canonical order: subject, depth, number (then level and frame).
+
+    Views of one track (an ``--orbit`` ring, a ``--stereo`` pair, a ``--pair-step`` pair) share
+    one input draw, seeded by the track; lone views draw their own."""
     jobs = []
     for name, index, center in scenes_meta:
         for depth in cfg.depths:
             for k in range(cfg.views_per_depth):
                 az, el = view_angles(cfg.seed, index, depth, k)
-                cam = ring_camera(center, depth, az, el, cfg.size, cfg.size, cfg.fov_y_deg)
-                vid = view_id(name, depth, k)
-                rec = ViewRecord(
-                    id=vid,
-                    subject=name,
-                    depth=depth,
-                    azimuth=az,
-                    elevation=el,
-                    intrinsics=cam.intrinsics.tolist(),
-                    extrinsics=cam.view.tolist(),
-                    input=f"input/{vid}.png",
-                    target=f"target/{vid}.png",
-                    mask=f"mask/{vid}.png",
-                )
-                jobs.append(ViewJob(rec, index))
+                draw_number, track, frame0, first_az = k, "", 0, az
+                if cfg.orbit is not None:  # the ring is one track, turning from its first view's pose
+                    first_az, el = view_angles(cfg.seed, index, depth, 0)
+                    az, draw_number, track, frame0 = first_az + k * cfg.orbit, 0, f"{name}_d{depth:g}", k
+                frames = _frames(cfg, index, depth, k, az, el)
+                if len(frames) > 1:
+                    track = view_id(name, depth, k)
+                levels = cfg.points_levels or (None,)
+                for level in levels:
+                    draw = None
+                    if cfg.varies():
+                        draw = Draw.random(
+                            _seed(cfg.seed, index, int(round(depth * 1000)), draw_number, 7),
+                            cfg.points_range,
+                            cfg.estimated_normals,
+                            cfg.noise,
+                            cfg.lit,
+                        )
+                        if level is not None:
+                            draw = replace(draw, points=int(level))
+                    first = ring_camera(center, depth, first_az, el, cfg.size, cfg.size, cfg.fov_y_deg)
+                    level_suffix = "" if level is None else f"_p{level}"
+                    level_track = track + level_suffix if track else ""
+                    for f, (suffix, f_az, f_el, eye) in enumerate(frames):
+                        vid = view_id(name, depth, k) + level_suffix + suffix
+                        cam = offset_camera(
+                            ring_camera(center, depth, f_az, f_el, cfg.size, cfg.size, cfg.fov_y_deg), eye
+                        )
+                        frame = frame0 + f
+                        rec = ViewRecord(
+                            id=vid,
+                            subject=name,
+                            depth=depth,
+                            azimuth=f_az,
+                            elevation=f_el,
+                            intrinsics=cam.intrinsics.tolist(),
+                            extrinsics=cam.view.tolist(),
+                            input=f"input/{vid}.png",
+                            target=f"target/{vid}.png",
+                            mask=f"mask/{vid}.png",
+                            points=None if draw is None else draw.points,
+                            normals="true" if draw is None else draw.normals,
+                            noise=0.0 if draw is None else draw.noise,
+                            lit=bool(cfg.splat.lighting) if draw is None else (draw.lit or cfg.splat.lighting),
+                            track=level_track,
+                            frame=frame,
+                            time=(cfg.time + frame * cfg.frame_dt) if cfg.frame_dt else None,
+                            eye=eye,
+                        )
+                        jobs.append(ViewJob(rec, index, draw, tuple(first.eye.tolist())))
     return jobs
+
+
+def offset_camera(camera: Camera, eye: float) -> Camera:
+    """``camera`` moved ``eye`` metres along its own x axis (a stereo eye), looking the same way."""
+    if not eye:
+        return camera
+    view = camera.view.copy()
+    view[0, 3] -= eye
+    return replace(camera, view=view)
 
 
 def camera_of(rec: ViewRecord, cfg: GenerateConfig, center: ArrayLike) -> Camera:
     """The rig camera of a view record (the same one `plan_views` made)."""
-    return ring_camera(center, rec.depth, rec.azimuth, rec.elevation, cfg.size, cfg.size, cfg.fov_y_deg)
+    cam = ring_camera(center, rec.depth, rec.azimuth, rec.elevation, cfg.size, cfg.size, cfg.fov_y_deg)
+    return offset_camera(cam, rec.eye)
 
 
 # --- subjects ----------------------------------------------------------------------
@@ -258,18 +419,28 @@ def sample_input(scene: Scene, subject: Subject, cfg: GenerateConfig) -> Scene:
     from ..assets import pose_points, sparse_input
 
     seed = _seed(cfg.seed, scene.index)
+    points = cfg.sample_points()  # views that vary take prefixes of these samples (data/variation.py)
     if scene.target_mesh is not None:
         if subject.kind == "skinned":
             # sampled once on the rest pose, then skinned: the same points at any time
             rest = subject.mesh(None)
             assert rest is not None  # a skinned subject always has its rest-pose mesh
-            scene.sparse = pose_points(sparse_input(rest, cfg.input_points, seed=seed), subject, cfg.time)
+            scene.sparse = pose_points(sparse_input(rest, points, seed=seed), subject, cfg.time)
         else:
-            scene.sparse = sparse_input(scene.target_mesh, cfg.input_points, seed=seed)
+            scene.sparse = sparse_input(scene.target_mesh, points, seed=seed)
         return scene
     dense = scene.target_cloud
     assert dense is not None  # open_scene gives a cloud target whenever there is no mesh
-    scene.sparse = sparse_input(dense, cfg.input_points, cfg.input_fraction, seed=seed)
+    scene.sparse = sparse_input(dense, points, cfg.input_fraction, seed=seed)
+    if cfg.varies():  # a subset keeps the file's order: shuffle it, so that every prefix is a fair sample
+        order = np.random.default_rng([seed, 3]).permutation(len(scene.sparse))
+        sp = scene.sparse
+        scene.sparse = replace(
+            sp,
+            positions=sp.positions[order],
+            colors=sp.colors[order],
+            normals=None if sp.normals is None else sp.normals[order],
+        )
     # the dense cloud's splats shrink with its spacing: the renderer's density scale does it (contract 3);
     # with density scaling off (spacing 0), by sqrt(sparse / dense) (spacing ~ 1 / sqrt(density))
     scene.target_params = (
@@ -338,18 +509,35 @@ class PairWriter:
             self._pool.shutdown(wait=True)
 
 
+def input_cloud(scene: Scene, job: ViewJob, renderer: Renderer | None = None) -> PointCloud:
+    """The cloud splatted for ``job``: the scene's sparse cloud, or its draw (made once per track;
+    the renderer forgets the previous draw's GPU copy)."""
+    assert scene.sparse is not None  # sample_input ran
+    if job.draw is None:
+        return scene.sparse
+    if scene.drawn is not None and scene.drawn[0] == job.draw:
+        return scene.drawn[1]
+    if scene.drawn is not None and renderer is not None:
+        renderer.forget(scene.drawn[1])
+    cloud = draw_cloud(scene.sparse, job.draw, job.eye)
+    scene.drawn = (job.draw, cloud)
+    return cloud
+
+
 def render_view(
-    renderer: Renderer, scene: Scene, rec: ViewRecord, cfg: GenerateConfig, out: Path, writer: PairWriter | None = None
+    renderer: Renderer, scene: Scene, job: ViewJob, cfg: GenerateConfig, out: Path, writer: PairWriter | None = None
 ) -> None:
     """Render one view's input and target and write input, target and mask PNGs."""
+    rec = job.record
     cam = camera_of(rec, cfg, scene.center)
-    assert scene.sparse is not None  # sample_input ran
-    sparse = renderer.render_cloud(scene.sparse, cam, cfg.splat)
+    lit = replace(cfg.splat, lighting=True) if rec.lit and not cfg.splat.lighting else None
+    sparse = renderer.render_cloud(input_cloud(scene, job, renderer), cam, lit or cfg.splat)
     if scene.target_mesh is not None:
-        target = renderer.render_mesh(scene.target_mesh, cam, cfg.splat)
+        target = renderer.render_mesh(scene.target_mesh, cam, lit or cfg.splat)
     else:
-        assert scene.target_cloud is not None  # no mesh: a cloud target (open_scene)
-        target = renderer.render_cloud(scene.target_cloud, cam, scene.target_params)
+        assert scene.target_cloud is not None and scene.target_params is not None  # no mesh: a cloud target
+        params = replace(scene.target_params, lighting=True) if lit else scene.target_params
+        target = renderer.render_cloud(scene.target_cloud, cam, params)
     images = ((rec.input, sparse.rgb8()), (rec.target, target.rgb8()), (rec.mask, target.mask8()))
     for rel, array in images:
         if writer is None:
@@ -360,6 +548,7 @@ def render_view(
 
 # --- worker processes ------------------------------------------------------------------
 _WORKER: dict[str, Any] = {}
+_SCENE_FILES = itertools.count()  # names of the scene pickles a worker loads (a new name: a new scene)
 
 
 def _worker_init(gl_threads: int) -> None:
@@ -367,9 +556,9 @@ def _worker_init(gl_threads: int) -> None:
     os.environ.setdefault("LP_NUM_THREADS", str(gl_threads))
 
 
-def _worker_render(task: tuple[str, list[ViewRecord], GenerateConfig, str]) -> int:
+def _worker_render(task: tuple[str, list[ViewJob], GenerateConfig, str]) -> int:
     """Render a batch of views of one subject (the scene comes from a pickle file)."""
-    scene_path, recs, cfg, out = task
+    scene_path, jobs, cfg, out = task
     if _WORKER.get("path") != scene_path:
         with open(scene_path, "rb") as f:
             _WORKER["scene"] = pickle.load(f)
@@ -379,11 +568,11 @@ def _worker_render(task: tuple[str, list[ViewRecord], GenerateConfig, str]) -> i
     renderer = get_renderer()
     writer = PairWriter()
     try:
-        for rec in recs:
-            render_view(renderer, _WORKER["scene"], rec, cfg, Path(out), writer)
+        for job in jobs:
+            render_view(renderer, _WORKER["scene"], job, cfg, Path(out), writer)
     finally:
         writer.close()
-    return len(recs)
+    return len(jobs)
 
 
 # --- the job -----------------------------------------------------------------------------
@@ -442,7 +631,7 @@ def generate(
         (out / sub).mkdir(exist_ok=True)
     _check_config(out, cfg, records)
 
-    per_subject = len(cfg.depths) * cfg.views_per_depth
+    per_subject = len(cfg.depths) * cfg.views_per_depth * cfg.frames_per_camera()
     total = len(subjects) * per_subject
     mine = total if shard is None else len(range(shard[0] - 1, total, shard[1]))
     bar = tqdm(total=mine, desc="generate", unit="pair", disable=not progress, dynamic_ncols=True)
@@ -459,30 +648,40 @@ def generate(
                     j for g, j in enumerate(jobs, index * per_subject) if shard is None or g % shard[1] == shard[0] - 1
                 ]
                 views += [j.record for j in jobs]
-                todo = [j.record for j in jobs if not view_done(out, j.record)]
+                todo = [j for j in jobs if not view_done(out, j.record)]
                 bar.update(len(jobs) - len(todo))
-                if not todo:
-                    continue
-                sample_input(scene, subject, cfg)
-                if workers == 1 or len(todo) == 1:
-                    if renderer is None:
-                        from ..splat.render import get_renderer
+                # frames of a walk (--frame-dt) pose the subject at their own time, seen from the same centre
+                for time in sorted({j.record.time for j in todo}, key=lambda t: -1.0 if t is None else t):
+                    at = [j for j in todo if j.record.time == time]
+                    if time is None:
+                        sample_input(scene, subject, cfg)
+                        posed = scene
+                    else:
+                        posed = prepare_scene(subject, index, replace(cfg, time=time), names[index])
+                        posed.center = scene.center
+                    if workers == 1 or len(at) == 1:
+                        if renderer is None:
+                            from ..splat.render import get_renderer
 
-                        renderer = get_renderer()
-                    for rec in todo:
-                        render_view(renderer, scene, rec, cfg, out, writer)
-                        bar.update(1)
-                    writer.flush()
-                    for obj in (scene.sparse, scene.target_mesh, scene.target_cloud):
-                        if obj is not None:
-                            renderer.forget(obj)  # free its GPU copy now, not at exit
-                else:
-                    if pool is None:
-                        import multiprocessing as mp
+                            renderer = get_renderer()
+                        for job in at:
+                            render_view(renderer, posed, job, cfg, out, writer)
+                            bar.update(1)
+                        writer.flush()
+                        drawn = posed.drawn[1] if posed.drawn else None
+                        for obj in (posed.sparse, posed.target_mesh, posed.target_cloud, drawn):
+                            if obj is not None:
+                                renderer.forget(obj)  # free its GPU copy now, not at exit
+                    else:
+                        if pool is None:
+                            import multiprocessing as mp
 
-                        gl_threads = max(1, (os.cpu_count() or 1) // workers)
-                        pool = mp.get_context("spawn").Pool(workers, initializer=_worker_init, initargs=(gl_threads,))
-                    _render_parallel(pool, scene, todo, cfg, out, workers, bar, tmp)
+                            gl_threads = max(1, (os.cpu_count() or 1) // workers)
+                            pool = mp.get_context("spawn").Pool(
+                                workers, initializer=_worker_init, initargs=(gl_threads,)
+                            )
+                        _render_parallel(pool, posed, at, cfg, out, workers, bar, tmp)
+                    del posed
                 del scene
     finally:
         writer.close()
@@ -505,13 +704,15 @@ def generate(
 
 
 def _render_parallel(
-    pool: Pool, scene: Scene, todo: list[ViewRecord], cfg: GenerateConfig, out: Path, workers: int, bar: Any, tmp: str
+    pool: Pool, scene: Scene, todo: list[ViewJob], cfg: GenerateConfig, out: Path, workers: int, bar: Any, tmp: str
 ) -> None:
-    """Spread one subject's views over the worker processes (each has its own EGL context)."""
-    path = os.path.join(tmp, f"{scene.index}.pkl")
+    """Spread one subject's views over the worker processes (each has its own EGL context).
+    A track's frames stay in one batch where they can, so its draw is made once."""
+    path = os.path.join(tmp, f"{scene.index}-{next(_SCENE_FILES)}.pkl")
     with open(path, "wb") as f:
         pickle.dump(scene, f, protocol=pickle.HIGHEST_PROTOCOL)
     batch = max(1, min(16, len(todo) // (workers * 4)))
+    batch += batch % 2  # the two frames of a stereo or temporal pair share a batch
     tasks = [(path, todo[i : i + batch], cfg, str(out)) for i in range(0, len(todo), batch)]
     for done in pool.imap_unordered(_worker_render, tasks):
         bar.update(done)

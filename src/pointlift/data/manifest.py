@@ -47,6 +47,17 @@ class ViewRecord:
     input: str  # relative path
     target: str
     mask: str
+    # how the input was drawn (data/variation.py); the defaults are those of a plain dataset
+    points: int | None = None  # input points of this view; None: the dataset's input_points rule
+    normals: str = "true"  # "true" (the asset's) | "estimated" (from the input cloud, as the viewer does)
+    noise: float = 0.0  # sensor-noise amplitude; 0 = clean
+    lit: bool = False  # lighting on (SplatParams.lighting) in input and target
+    # sequences: views of one track are frames of one sequence (an orbit, a walk, a stereo or temporal
+    # pair) and share one input draw; "" = a lone view
+    track: str = ""
+    frame: int = 0  # order within the track
+    time: float | None = None  # animation time of this frame when a track steps it (--frame-dt)
+    eye: float = 0.0  # offset (m) of the camera along its own x axis: a stereo eye is -b/2 or +b/2
 
 
 @dataclass
