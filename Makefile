@@ -62,7 +62,7 @@ test-web:
 FUZZ_MINUTES ?= 30
 fuzz: setup-py setup-web  ## fuzz every file reader for FUZZ_MINUTES each (hypothesis); new crashes -> tests/regressions/
 	PYTHONPATH=src $(PY) tests/fuzz_readers.py --minutes $(FUZZ_MINUTES)
-	cd web && POINTLIFT_FUZZ_MINUTES=$(FUZZ_MINUTES) npx vitest run --config vitest.config.ts tests/unit/ply-hostile.test.ts
+	cd web && POINTLIFT_FUZZ_MINUTES=$(FUZZ_MINUTES) npx vitest run --config vitest.config.ts tests/unit/ply-hostile.test.ts tests/unit/pcd-hostile.test.ts
 
 bench: setup  ## run every benchmark in bench/, write bench/results/
 	$(PY) bench/run.py

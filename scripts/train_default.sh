@@ -1,10 +1,13 @@
 #!/usr/bin/env bash
 # The default model, data to model card, in one script:
-#   generate pairs from ../shared/data/humans -> train fast -> eval on held-out people
+#   generate pairs from ../shared/data/humans under the viewer's conditions -> train fast
+#   -> eval on held-out people (density table, orbit and walk flicker, stereo)
 #   -> export models/default/model.onnx -> models/default/MODEL_CARD.md
 #
 # Two disjoint sets of people never train: VAL_SUBJECTS choose the checkpoint,
-# TEST_SUBJECTS (at least one MakeHuman person and one anny body) are only evaluated. The same script
+# TEST_SUBJECTS (at least one MakeHuman person and one anny body) are only evaluated (and
+# monitored during training, never used for any choice, so the card can show whether the
+# validation people predict them). The same script
 # makes a modest run on CPU and the full run on a CUDA machine (sizes below); every
 # size can be set from the environment, e.g.
 #   STEPS=200 SIZE=128 VIEWS=4 scripts/train_default.sh        # quick look
@@ -18,64 +21,97 @@ PY=${PY:-.venv/bin/python}
 HUMANS=${POINTLIFT_HUMANS:-../shared/data/humans}
 OUT=${OUT:-models/default}
 WORK=${WORK:-.cache/train_default}
-VAL_SUBJECTS=${VAL_SUBJECTS:-f_old_caucasian_slim,anny_child}
+VAL_SUBJECTS=${VAL_SUBJECTS:-f_middleage_african_tall,m_middleage_caucasian_lean,anny_m_old_asian_heavy}
 TEST_SUBJECTS=${TEST_SUBJECTS:-m_young_caucasian_tall,f_young_african_curvy,anny_m_young_african_muscular}
 LOSS=${LOSS:-stlpips_alex+l1:1.0}
 SEED=${SEED:-0}
+# the conditions the viewer meets, per view (data/variation.py): any density from 10 k to 300 k
+# points, normals estimated as the viewer does for a file without them, depth-sensor noise, the
+# lighting switch; every camera a pair of frames 0.25-2 degrees apart for the temporal loss
+VARY=${VARY:---points-range 10000,300000 --estimated-normals 0.3 --noise 0.3 --lit 0.2 --pair-step 2}
+TEMPORAL=${TEMPORAL:-0.5}
+# weights to start from: a model of the same arch (the previous default) or none
+INIT=${INIT-models/default/model.onnx}
+WALKER=${WALKER:-$HUMANS/animated/cesiumman/CesiumMan.glb}
 
 if $PY -c 'import torch,sys; sys.exit(0 if torch.cuda.is_available() else 1)'; then
-  HW=cuda; : "${SIZE:=720}" "${VIEWS:=500}" "${STEPS:=60000}" "${BATCH:=16}" "${CROP:=256}" "${LR:=5e-4}"
+  HW=cuda; : "${SIZE:=720}" "${VIEWS:=500}" "${EVAL_VIEWS:=16}" "${STEPS:=60000}" "${BATCH:=16}" "${CROP:=256}" "${LR:=5e-4}"
 else
   # two one-thread gloo processes of batch 4 (global batch 8) train ~25 % faster than one
   # process on two threads; validation every 1000 steps keeps its share of the time small
-  HW=cpu;  : "${SIZE:=720}" "${VIEWS:=25}" "${STEPS:=6000}" "${BATCH:=4}" "${CROP:=128}" "${LR:=5e-4}" \
+  HW=cpu;  : "${SIZE:=720}" "${VIEWS:=16}" "${EVAL_VIEWS:=6}" "${STEPS:=6000}" "${BATCH:=4}" "${CROP:=128}" "${LR:=5e-4}" \
              "${NPROC:=$(( $(nproc) >= 2 ? 2 : 1 ))}" "${SAVE_EVERY:=1000}"
 fi
 if [ "${TINY:-0}" = 1 ]; then  # a few minutes end to end: proves the pipeline, not the model
-  SIZE=64 VIEWS=1 STEPS=4 BATCH=2 CROP=32 NPROC=1 SAVE_EVERY=1
+  SIZE=64 VIEWS=1 EVAL_VIEWS=1 STEPS=4 BATCH=2 CROP=32 NPROC=1 SAVE_EVERY=1
   TEST_SUBJECTS=m_young_caucasian_tall,anny_m_young_african_muscular
+  VAL_SUBJECTS=f_old_caucasian_slim,anny_child
   SUBJECTS=${SUBJECTS:-"$HUMANS/makehuman/f_old_caucasian_slim $HUMANS/makehuman/f_young_asian $HUMANS/makehuman/m_young_caucasian_tall $HUMANS/anny/anny_child.glb $HUMANS/anny/anny_f_young_caucasian.glb $HUMANS/anny/anny_m_young_african_muscular.glb"}
 fi
 # all MakeHuman people (folders) and all anny bodies (.glb)
 SUBJECTS=${SUBJECTS:-"$(ls -d "$HUMANS"/makehuman/*/ | sed 's:/$::' | tr '\n' ' ') $(ls "$HUMANS"/anny/*.glb | tr '\n' ' ')"}
+: "${ORBIT_FRAMES:=$([ "${TINY:-0}" = 1 ] && echo 2 || echo 12)}"
 DATA=$WORK/pairs_${SIZE}_${VIEWS}
+EV=$WORK/eval_${SIZE}_${EVAL_VIEWS}
 RUN=$WORK/run_fast_${SIZE}_${STEPS}
 SAVE_EVERY=${SAVE_EVERY:-$(( STEPS / 20 > 0 ? STEPS / 20 : 1 ))}
 mkdir -p "$WORK" "$OUT"
 T0=$(date +%s)
+subject_path() { case $1 in anny_*) echo "$HUMANS/anny/$1.glb" ;; *) echo "$HUMANS/makehuman/$1" ;; esac; }
+TEST_PATHS=$(for n in ${TEST_SUBJECTS//,/ }; do subject_path "$n"; done | tr '\n' ' ')
+run() { echo "+ $*"; "$@"; }
 
-# 1. pairs (resumes; byte-identical for the same arguments)
-GEN="$PL generate $SUBJECTS --out $DATA --views-per-depth $VIEWS --size $SIZE --seed $SEED --workers ${GEN_WORKERS:-1}"
-echo "+ $GEN"; $GEN
+# 1. pairs (resumes; byte-identical for the same arguments); the test people are in them only to
+#    be monitored during training (never trained on, never used for a choice)
+GEN="$PL generate $SUBJECTS --out $DATA --views-per-depth $VIEWS --size $SIZE --seed $SEED --workers ${GEN_WORKERS:-1} $VARY"
+run $GEN
 # split by person: DATA.trainval (training + validation people) and DATA.test (test people);
 # both are manifests over the same PNGs (symlinked), so nothing is rendered twice
 SPLIT="$PL split $DATA --test $TEST_SUBJECTS"
-echo "+ $SPLIT"; $SPLIT
+run $SPLIT
+# evaluation sets of the test people, other cameras (seed + 1): every camera at four densities;
+# orbits at 1 and 2 m turning 0.5 degrees a frame; a walking person seen by a still camera at
+# 72 Hz; stereo pairs 63 mm apart
+ES=$((SEED + 1))
+GEN_EVAL=(
+  "$PL generate $TEST_PATHS --out $EV/density --views-per-depth $EVAL_VIEWS --size $SIZE --seed $ES --points-levels 10000,30000,100000,300000"
+  "$PL generate $TEST_PATHS --out $EV/orbit --views-per-depth $ORBIT_FRAMES --depths 1,2 --size $SIZE --seed $ES --orbit 0.5"
+  "$PL generate $WALKER --out $EV/walk --views-per-depth $ORBIT_FRAMES --depths 1,2 --size $SIZE --seed $ES --orbit 0 --frame-dt 0.0139"
+  "$PL generate $TEST_PATHS --out $EV/stereo --views-per-depth $EVAL_VIEWS --size $SIZE --seed $ES --stereo 0.063"
+)
+for g in "${GEN_EVAL[@]}"; do run $g; done
 T1=$(date +%s)
 
-# 2. train (resumes an existing run)
-TRAIN_ARGS="$DATA.trainval --out $RUN --arch fast --loss $LOSS --steps $STEPS --batch $BATCH --crop $CROP --lr $LR --val-subjects $VAL_SUBJECTS --save-every $SAVE_EVERY --seed $SEED"
+# 2. train (resumes an existing run); starts from INIT's weights when given
+TRAIN_ARGS="$DATA --out $RUN --arch fast --loss $LOSS --steps $STEPS --batch $BATCH --crop $CROP --lr $LR --val-subjects $VAL_SUBJECTS --monitor-subjects $TEST_SUBJECTS --temporal $TEMPORAL --save-every $SAVE_EVERY --seed $SEED"
+[ -n "$INIT" ] && TRAIN_ARGS="$TRAIN_ARGS --init $INIT"
 [ -f "$RUN/last.pt" ] && TRAIN_ARGS="$TRAIN_ARGS --resume"
 if [ "${NPROC:-1}" -gt 1 ]; then
   TRAIN="$PY -m torch.distributed.run --standalone --nproc_per_node $NPROC -m pointlift.cli train $TRAIN_ARGS"
 else
   TRAIN="$PL train $TRAIN_ARGS"
 fi
-echo "+ $TRAIN"; $TRAIN
+run $TRAIN
 T2=$(date +%s)
 
-# 3. export, evaluate the shipped ONNX on the test people, 4. export again with those figures
+# 3. export, evaluate the shipped ONNX on the test people (the density table goes into the
+#    model's metadata), 4. export again with those figures
 EXPORT="$PL export $RUN --out $OUT/model.onnx"
-echo "+ $EXPORT"; $EXPORT
-EVAL="$PL eval $DATA.test --model $OUT/model.onnx --out $RUN --no-progress"
-echo "+ $EVAL"; $EVAL >/dev/null
-echo "+ $EXPORT"; $EXPORT
-# the eval grid stays in $RUN: it shows the test people, whose renders are never shipped
+run $EXPORT
+EVALS=(
+  "$PL eval $EV/density --model $OUT/model.onnx --out $RUN --no-progress"
+  "$PL eval $EV/orbit --model $OUT/model.onnx --out $RUN/eval-orbit --no-progress"
+  "$PL eval $EV/walk --model $OUT/model.onnx --out $RUN/eval-walk --no-progress"
+  "$PL eval $EV/stereo --model $OUT/model.onnx --out $RUN/eval-stereo --no-progress"
+)
+for e in "${EVALS[@]}"; do echo "+ $e"; $e >/dev/null; done
+run $EXPORT
+# the eval pictures stay in $RUN: they show the test people, whose renders are never shipped
 cp "$RUN/loss.png" "$OUT/loss.png"
 T3=$(date +%s)
 
 # 5. model card
-GEN="$GEN" SPLIT="$SPLIT" TRAIN="$TRAIN" EVAL="$EVAL" EXPORT="$EXPORT" RUN="$RUN" OUT="$OUT" DATA="$DATA" HW="$HW" \
+GEN="$GEN" SPLIT="$SPLIT" GEN_EVAL="$(printf '%s\n' "${GEN_EVAL[@]}")" TRAIN="$TRAIN" EVAL="$(printf '%s\n' "${EVALS[@]}")" EXPORT="$EXPORT" INIT="$INIT" RUN="$RUN" OUT="$OUT" DATA="$DATA" HW="$HW" \
 HUMANS="$HUMANS" WORK="$WORK" \
 T_GEN=$((T1 - T0)) T_TRAIN=$((T2 - T1)) T_EVAL=$((T3 - T2)) $PY - <<'EOF'
 import json, os

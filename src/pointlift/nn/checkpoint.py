@@ -136,3 +136,33 @@ def set_numpy_rng_state(state: dict | tuple) -> None:
             state["cached_gaussian"],
         )
     np.random.set_state(state)
+
+
+def init_weights(path: str | os.PathLike, model: torch.nn.Module, arch: str) -> str:
+    """Load starting weights into ``model`` (architecture ``arch``) from a pointlift ONNX model
+    (its initialisers carry the parameter names) or a training checkpoint; returns what was
+    loaded, for the run's record. Another architecture or missing tensors -> one line."""
+    path = Path(path)
+    if path.suffix == ".onnx":
+        from onnx import numpy_helper
+
+        from ..model_meta import validate_model
+
+        meta = validate_model(path)
+        if meta.get("arch") != arch:
+            raise fail(path, f"is a {meta.get('arch')!r} model, this run trains {arch!r}")
+        import onnx
+
+        graph = onnx.load(str(path)).graph
+        state = {i.name: torch.from_numpy(numpy_helper.to_array(i).copy()) for i in graph.initializer}
+    else:
+        ckpt = load_checkpoint_dict(path)
+        if ckpt["arch"] != arch:
+            raise fail(path, f"is a {ckpt['arch']!r} checkpoint, this run trains {arch!r}")
+        state = ckpt["model"]
+    own = model.state_dict()
+    missing = [k for k in own if k not in state or tuple(state[k].shape) != tuple(own[k].shape)]
+    if missing:
+        raise fail(path, f"does not fit the {arch} network ({len(missing)} tensors missing or of another shape)")
+    model.load_state_dict({k: state[k] for k in own})
+    return f"{path.name} ({arch}, {len(own)} tensors)"

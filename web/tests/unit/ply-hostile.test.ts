@@ -4,9 +4,9 @@
  * mutations of small valid files. The fuzz budget is fixed and seeded here; `make fuzz` sets
  * POINTLIFT_FUZZ_MINUTES for a long run.
  */
-import fc from 'fast-check';
 import { describe, expect, it } from 'vitest';
 import { MAX_COUNT, parsePly, PlyError, writePly } from '../../src/io/ply';
+import { FUZZ_TIMEOUT, fuzz } from './fuzz';
 
 const enc = new TextEncoder();
 const concat = (...parts: Uint8Array[]): ArrayBuffer => {
@@ -135,7 +135,6 @@ const SEEDS: Uint8Array[] = [
   ),
   new Uint8Array(ply(['element vertex 2', ...XYZ], new Uint8Array(24), 'binary_big_endian')),
 ];
-const INTS = [0, 1, -1, 255, 65535, 2 ** 31 - 1, 2 ** 31, -(2 ** 31), 2 ** 32 - 1];
 const TOKENS = [
   '0',
   '-1',
@@ -162,89 +161,22 @@ const TOKENS = [
   '',
 ];
 
-type Mutation = { kind: number; pos: number; value: number; bytes: Uint8Array };
-const mutation = fc.record({
-  kind: fc.integer({ min: 0, max: 6 }),
-  pos: fc.nat(),
-  value: fc.integer({ min: 0, max: 1 << 30 }),
-  bytes: fc.uint8Array({ minLength: 1, maxLength: 8 }),
-});
-
-function mutate(seed: Uint8Array, ms: Mutation[]): ArrayBuffer {
-  let data = Array.from(seed);
-  for (const m of ms) {
-    const pos = data.length ? m.pos % data.length : 0;
-    switch (m.kind) {
-      case 0:
-        if (data.length) data[pos] ^= 1 << (m.value % 8);
-        break;
-      case 1:
-        data.splice(pos, 0, ...m.bytes);
-        break;
-      case 2:
-        data.splice(pos, 1 + (m.value % 32));
-        break;
-      case 3: {
-        // a 32-bit integer of interest, little endian
-        const v = INTS[m.value % INTS.length] >>> 0;
-        for (let k = 0; k < 4; k++) data[pos + k] = (v >>> (8 * k)) & 255;
-        break;
-      }
-      case 4: {
-        // replace the token at pos with one of interest
-        let a = pos;
-        while (a < data.length && data[a] <= 32) a++;
-        let b = a;
-        while (b < data.length && data[b] > 32) b++;
-        data.splice(a, b - a, ...enc.encode(TOKENS[m.value % TOKENS.length]));
-        break;
-      }
-      case 5:
-        data = data.slice(0, pos);
-        break;
-      default: {
-        // duplicate a line
-        const end = data.indexOf(10, pos);
-        data.splice(pos, 0, ...data.slice(pos, end < 0 ? data.length : end + 1));
-      }
-    }
-  }
-  return Uint8Array.from(data.map((x) => x & 255)).buffer;
-}
-
-const minutes = Number(process.env.POINTLIFT_FUZZ_MINUTES ?? 0);
-
 describe('PLY reader under fast-check', () => {
   it(
     'every mutated file parses to finite points or fails with a one-line PlyError',
     () => {
-      let runs = 0;
-      fc.assert(
-        fc.property(fc.nat({ max: SEEDS.length - 1 }), fc.array(mutation, { minLength: 1, maxLength: 6 }), (s, ms) => {
-          runs++;
-          const buffer = mutate(SEEDS[s], ms);
-          try {
-            const c = parsePly(buffer, 'fuzz.ply');
-            expect(c.positions.length).toBe(3 * c.count);
-            expect(c.colors.length).toBe(3 * c.count);
-            expect(c.positions.every(Number.isFinite) && c.colors.every(Number.isFinite)).toBe(true);
-          } catch (e) {
-            if (!(e instanceof PlyError)) throw e;
-            expect(e.message.startsWith('fuzz.ply: ') && !e.message.includes('\n')).toBe(true);
-          }
-        }),
-        minutes > 0
-          ? {
-              seed: Date.now() % 2 ** 31,
-              numRuns: Number.MAX_SAFE_INTEGER,
-              interruptAfterTimeLimit: minutes * 60_000,
-              markInterruptAsFailure: false,
-            }
-          : { seed: 20261216, numRuns: 3000 },
-      );
-      if (minutes > 0) console.log(`fuzz ply (TypeScript): ${runs} executions in ${minutes} min, no failure`);
-      expect(runs).toBeGreaterThanOrEqual(minutes > 0 ? 1 : 3000);
+      fuzz('ply', SEEDS, TOKENS, (buffer) => {
+        try {
+          const c = parsePly(buffer, 'fuzz.ply');
+          expect(c.positions.length).toBe(3 * c.count);
+          expect(c.colors.length).toBe(3 * c.count);
+          expect(c.positions.every(Number.isFinite) && c.colors.every(Number.isFinite)).toBe(true);
+        } catch (e) {
+          if (!(e instanceof PlyError)) throw e;
+          expect(e.message.startsWith('fuzz.ply: ') && !e.message.includes('\n')).toBe(true);
+        }
+      });
     },
-    minutes > 0 ? minutes * 60_000 + 60_000 : 60_000,
+    FUZZ_TIMEOUT,
   );
 });
