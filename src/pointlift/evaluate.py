@@ -4,9 +4,13 @@
 scores, against the dense target, both the raw sparse input ("baseline") and
 the model's output: L1, 1-SSIM, ST-LPIPS (alex), plus LPIPS / VGG16 / NPBG
 when their ImageNet weights exist locally (``pointlift.nn.metrics``). Scores
-are given overall and per depth (1, 2, 3, 6 m), with the ratio model/baseline.
-Writes ``eval.md`` (Markdown table), ``eval.json`` and ``grid.png`` (input |
-output | target rows of a few views).
+are given overall, per depth (1, 2, 3, 6 m) and, when the views record their
+input ``points``, per density (10k, 30k, ...), with the ratio model/baseline.
+On tracks (``ViewRecord.track``) it also scores motion: ``temporal`` (flicker,
+consecutive frames of an orbit or walk) and ``stereo`` (left vs right eye),
+both with ``twarp``. Writes ``eval.md`` (Markdown tables), ``eval.json``,
+``grid.png`` (input | output | target rows of a few views) and, with tracks,
+``strip.png`` (a few consecutive frames of one track).
 
 Given a run directory it exports ``RUN/model.onnx`` first and scores only the
 run's held-out subjects; given an ONNX file it scores every view (or
@@ -18,6 +22,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -30,8 +35,13 @@ from .model_meta import validate_model
 from .nn import metrics as M
 from .nn.arch import crop_to_stride
 
+if TYPE_CHECKING:
+    from PIL import Image as PILImage
+
 GRID_ROWS = 4
 GRID_TILE = 192
+STRIP_FRAMES = 6
+STRIP_TILE = 128
 
 
 def _names(text: str) -> list[str]:
@@ -49,7 +59,8 @@ class EvalConfig:
     out: str | None = option(None, metavar="DIR")
     """Where eval.md, eval.json, grid.png go; default: the run, or MODEL-eval/ next to an ONNX file."""
     views: int | None = option(None, metavar="N")
-    """Evaluate at most N views, spread over depths; default all."""
+    """Evaluate about N views spread over depths, default all; tracks (sequences, stereo pairs) are kept whole,
+    so with tracks whole tracks are taken until at least N views."""
     subjects: list | None = option(None, metavar="A,B", parse=_names)
     """Only these subjects; default: the run's held-out ones, else all."""
     metrics: list | None = option(None, metavar="M,N", parse=_names)
@@ -60,6 +71,62 @@ class EvalConfig:
 
 def depth_key(d: float) -> str:
     return f"{d:g}m"
+
+
+def density_key(points: int) -> str:
+    """Group label of an input density: 10000 -> "10k", 1500 -> "1.5k", 2000000 -> "2M"."""
+    if points >= 1_000_000:
+        return f"{points / 1_000_000:g}M"
+    if points >= 1000:
+        return f"{points / 1000:g}k"
+    return str(points)
+
+
+def twarp(
+    x_prev: torch.Tensor, x: torch.Tensor, g_prev: torch.Tensor, g: torch.Tensor, m_prev: torch.Tensor, m: torch.Tensor
+) -> float:
+    """Temporal warp error of one frame pair: mean over the foreground (union of the two target masks,
+    mask > 0.5) and RGB channels of |(x_t - x_{t-1}) - (g_t - g_{t-1})|, g the target. Images CHW (or 1CHW),
+    masks 1HW / HW. NaN when neither frame has foreground."""
+    fg = ((m_prev > 0.5) | (m > 0.5)).reshape(m.shape[-2:])
+    if not bool(fg.any()):
+        return float("nan")
+    err = ((x - x_prev) - (g - g_prev)).abs().reshape(-1, *fg.shape)  # C, H, W
+    return float(err[:, fg].mean())
+
+
+def _units(views: list) -> list[list[int]]:
+    """Indices of ``views`` grouped into tracks (frames in order) and lone views, in first-seen order."""
+    units: dict[tuple, list[int]] = {}
+    for i, v in enumerate(views):
+        units.setdefault((v.subject, v.track) if v.track else ("", v.id), []).append(i)
+    return [sorted(u, key=lambda i: (views[i].frame, views[i].id)) for u in units.values()]
+
+
+def choose_units(views: list, n: int | None) -> list[list[int]]:
+    """Whole tracks (and lone views) to evaluate: all when ``n`` is None, else taken round-robin over depths
+    and, within a depth, over subjects until at least ``n`` views (exactly ``spread_over_depths`` when
+    there are no tracks), so a sequence or stereo pair is never scored in part."""
+    units = _units(views)
+    if all(len(u) == 1 for u in units):
+        return [[i] for i in spread_over_depths(views, n)]
+    if n is None:
+        return units
+    by_depth: dict[float, list[list[int]]] = {}
+    seen: dict[tuple[float, str], int] = {}
+    rank: dict[int, int] = {}
+    for u in units:
+        v = views[u[0]]
+        rank[u[0]] = seen.get((v.depth, v.subject), 0)
+        seen[(v.depth, v.subject)] = rank[u[0]] + 1
+        by_depth.setdefault(v.depth, []).append(u)
+    lists = [sorted(by_depth[d], key=lambda u: (rank[u[0]], views[u[0]].subject, u[0])) for d in sorted(by_depth)]
+    out: list[list[int]] = []
+    while sum(len(u) for u in out) < n and any(lists):
+        for lst in lists:
+            if lst and sum(len(u) for u in out) < n:
+                out.append(lst.pop(0))
+    return sorted(out, key=lambda u: u[0])
 
 
 def resolve_model(model: str | Path, dataset: str | Path) -> tuple[Path, Path | None, list | None]:
@@ -100,7 +167,8 @@ def evaluate(
     pairs = PairDataset(dataset, subjects)
     if len(pairs) == 0:
         raise fail(Path(dataset) / "manifest.json", "no views to evaluate")
-    idx = spread_over_depths(pairs.views, views)
+    units = choose_units(pairs.views, views)
+    idx = [i for u in units for i in u]
     try:
         sess = ort.InferenceSession(str(onnx_path), providers=["CPUExecutionProvider"])
     except Exception as exc:
@@ -113,40 +181,65 @@ def evaluate(
 
     scores: dict[str, dict[str, list[float]]] = {"baseline": {n: [] for n in names}, "model": {n: [] for n in names}}
     seen_depths: list[float] = []
-    grid_pick = set(spread_over_depths([pairs.views[i] for i in idx], GRID_ROWS))
+    seen_points: list[int | None] = []
+    grid_pick = {idx[k] for k in spread_over_depths([pairs.views[i] for i in idx], GRID_ROWS)}
     grid = []
-    it = idx
+    # motion pairs: (kind, depth, twarp(input), twarp(output)); kind "temporal" (eye 0) or "stereo"
+    motion: list[tuple[str, float, float, float]] = []
+    strip_unit = _strip_unit(pairs.views, units)
+    strip: list[tuple[int, torch.Tensor, torch.Tensor, torch.Tensor]] = []
+    bar = None
     if progress:
         from tqdm import tqdm
 
-        it = tqdm(idx, desc="eval", unit="view", dynamic_ncols=True)
+        bar = tqdm(total=len(idx), desc="eval", unit="view", dynamic_ncols=True)
     with torch.no_grad():
-        for j, i in enumerate(it):
-            sample = pairs[i]
-            x = crop_to_stride(sample["input"], s)[None]
-            y = crop_to_stride(sample["target"], s)[None]
-            out_img = torch.from_numpy(sess.run([out_name], {in_name: x.numpy()})[0])
-            for n, fn in fns.items():
-                scores["baseline"][n].append(float(fn(x, y)[0]))
-                scores["model"][n].append(float(fn(out_img, y)[0]))
-            seen_depths.append(sample["depth"])
-            if j in grid_pick:
-                grid.append((sample["id"], sample["depth"], x[0], out_img[0], y[0]))
+        for u in units:
+            kind = "stereo" if any(pairs.views[i].eye != 0 for i in u) else "temporal"
+            prev = None
+            for i in u:  # every frame once, in order: each consecutive pair scored from what is at hand
+                sample = pairs[i]
+                x = crop_to_stride(sample["input"], s)[None]
+                y = crop_to_stride(sample["target"], s)[None]
+                m = crop_to_stride(sample["mask"], s)
+                out_img = torch.from_numpy(sess.run([out_name], {in_name: x.numpy()})[0])
+                for n, fn in fns.items():
+                    scores["baseline"][n].append(float(fn(x, y)[0]))
+                    scores["model"][n].append(float(fn(out_img, y)[0]))
+                seen_depths.append(sample["depth"])
+                seen_points.append(pairs.views[i].points)
+                if i in grid_pick:
+                    grid.append((sample["id"], sample["depth"], x[0], out_img[0], y[0]))
+                if u is strip_unit and len(strip) < STRIP_FRAMES:
+                    strip.append((pairs.views[i].frame, x[0], out_img[0], y[0]))
+                if prev is not None:
+                    px, po, py, pm = prev
+                    motion.append((kind, sample["depth"], twarp(px, x, py, y, pm, m), twarp(po, out_img, py, y, pm, m)))
+                prev = (x, out_img, y, m)
+                if bar is not None:
+                    bar.update()
+    if bar is not None:
+        bar.close()
 
     depths = np.array(seen_depths)
     groups = {"all": np.ones(len(depths), bool)}
     for d in sorted(set(depths.tolist())):
         groups[depth_key(d)] = depths == d
+    density: dict[str, dict] = {}
+    if any(p is not None for p in seen_points):
+        pts = np.array([-1 if p is None else p for p in seen_points])
+        for p in sorted({p for p in seen_points if p is not None}):
+            groups[density_key(p)] = pts == p
+            density[density_key(p)] = {"points": int(p), "views": int((pts == p).sum())}
     table: dict[str, dict] = {"baseline": {}, "model": {}, "ratio": {}}
     counts = {}
     for g, sel in groups.items():
         counts[g] = int(sel.sum())
         for row in ("baseline", "model"):
             table[row][g] = {n: float(np.mean(np.array(scores[row][n])[sel])) for n in names}
-        table["ratio"][g] = {
-            n: (table["model"][g][n] / table["baseline"][g][n] if table["baseline"][g][n] > 0 else float("nan"))
-            for n in names
-        }
+        table["ratio"][g] = {n: _ratio(table["model"][g][n], table["baseline"][g][n]) for n in names}
+    for g, d in density.items():
+        d.update({row: table[row][g] for row in ("baseline", "model", "ratio")})
     result = {
         "dataset": str(Path(dataset).resolve()),
         "model": str(onnx_path),
@@ -157,6 +250,9 @@ def evaluate(
         "metrics": names,
         "labels": {n: M.LABELS[n] for n in names},
         "table": table,
+        "density": density,
+        "temporal": _motion_table([mo for mo in motion if mo[0] == "temporal"], "flicker"),
+        "stereo": _motion_table([mo for mo in motion if mo[0] == "stereo"], "ratio"),
         "runtime": f"onnxruntime {ort.__version__} CPUExecutionProvider",
     }
     result["summary"] = _summary(result)
@@ -165,8 +261,45 @@ def evaluate(
     atomic_write(out / "eval.json", json.dumps(result, indent=1, sort_keys=True) + "\n")
     atomic_write(out / "eval.md", markdown(result))
     save_grid(grid, out / "grid.png")
+    if strip:
+        save_strip(strip, strip_unit_name(pairs.views, strip_unit), out / "strip.png")
     result["out"] = str(out)
     return result
+
+
+def _ratio(model: float, baseline: float) -> float:
+    return model / baseline if baseline > 0 else float("nan")
+
+
+def _motion_table(pairs: list[tuple[str, float, float, float]], ratio_key: str) -> dict:
+    """Per depth group ("all" first): the number of frame pairs, the mean twarp of input and output over
+    those pairs (pairs without foreground left out) and output/input under ``ratio_key``; {} without pairs."""
+    ok = [p for p in pairs if np.isfinite(p[2]) and np.isfinite(p[3])]
+    if not ok:
+        return {}
+    groups = {"all": ok}
+    for d in sorted({p[1] for p in ok}):
+        groups[depth_key(d)] = [p for p in ok if p[1] == d]
+    table = {}
+    for g, sel in groups.items():
+        tin, tout = float(np.mean([p[2] for p in sel])), float(np.mean([p[3] for p in sel]))
+        table[g] = {"pairs": len(sel), "input": tin, "output": tout, ratio_key: _ratio(tout, tin)}
+    return table
+
+
+def _strip_unit(views: list, units: list[list[int]]) -> list[int] | None:
+    """The track the strip shows: the longest temporal one (else the longest stereo pair), first on ties."""
+    tracks = [u for u in units if len(u) >= 2]
+    if not tracks:
+        return None
+    return max(tracks, key=lambda u: (all(views[i].eye == 0 for i in u), len(u)))
+
+
+def strip_unit_name(views: list, unit: list[int] | None) -> str:
+    if not unit:
+        return ""
+    v = views[unit[0]]
+    return f"{v.track} ({v.depth:g} m)"
 
 
 def _summary(result: dict) -> dict:
@@ -183,28 +316,118 @@ def _summary(result: dict) -> dict:
             row: {g: {n: r(v) for n, v in vals.items()} for g, vals in result["table"][row].items()}
             for row in ("baseline", "model", "ratio")
         },
+        **(
+            {"density": {g: {n: r(v) for n, v in d["ratio"].items()} for g, d in result["density"].items()}}
+            if result["density"]
+            else {}
+        ),
+        **({"flicker": {g: r(t["flicker"]) for g, t in result["temporal"].items()}} if result["temporal"] else {}),
+        **({"stereo": {g: r(t["ratio"]) for g, t in result["stereo"].items()}} if result["stereo"] else {}),
     }
 
 
-def markdown(result: dict) -> str:
-    """Table 3 layout: one block of rows (baseline, model, model/baseline) per depth group."""
+def _block(result: dict, groups: list[str], first: str) -> list[str]:
+    """Table 3 layout: one block of rows (baseline, model, model/baseline) per group."""
     names = result["metrics"]
-    head = "| depth | views | | " + " | ".join(f"{result['labels'][n]} ↓" for n in names) + " |"
     lines = [
-        f"Evaluation of `{Path(result['model']).name}` ({result['arch']}) on {result['views']} views of "
-        f"{', '.join(result['subjects'])} — {result['runtime']}.",
-        "",
-        head,
+        f"| {first} | views | | " + " | ".join(f"{result['labels'][n]} ↓" for n in names) + " |",
         "|" + "---|" * (3 + len(names)),
     ]
     label = {"baseline": "baseline (input)", "model": "model", "ratio": "model / baseline"}
-    for g in result["counts"]:
+    for g in groups:
         for row in ("baseline", "model", "ratio"):
             vals = result["table"][row][g]
             cells = " | ".join((f"{vals[n]:.3f}×" if row == "ratio" else f"{vals[n]:.4f}") for n in names)
             lines.append(f"| {g} | {result['counts'][g]} | {label[row]} | {cells} |")
-    lines.append("")
+    return lines
+
+
+def _motion_block(table: dict, ratio_key: str, ratio_label: str) -> list[str]:
+    lines = [f"| depth | pairs | twarp(input) | twarp(output) | {ratio_label} |", "|---|---|---|---|---|"]
+    for g, t in table.items():
+        lines.append(f"| {g} | {t['pairs']} | {t['input']:.4f} | {t['output']:.4f} | {t[ratio_key]:.3f}× |")
+    return lines
+
+
+TWARP_DEF = (
+    "twarp(x) = mean over the foreground (union of both frames' target masks) and RGB of "
+    "|(x_t − x_{t−1}) − (g_t − g_{t−1})|, g the target"
+)
+
+
+def markdown(result: dict) -> str:
+    """The depth table, then Density / Temporal (flicker) / Stereo sections where they apply."""
+    density = result.get("density") or {}
+    lines = [
+        f"Evaluation of `{Path(result['model']).name}` ({result['arch']}) on {result['views']} views of "
+        f"{', '.join(result['subjects'])} — {result['runtime']}.",
+        "",
+        *_block(result, [g for g in result["counts"] if g not in density], "depth"),
+        "",
+    ]
+    if density:
+        lines += [
+            "## Density",
+            "",
+            "The same scores grouped by the number of input points of each view.",
+            "",
+            *_block(result, list(density), "points"),
+            "",
+        ]
+    if result.get("temporal"):
+        lines += [
+            "## Temporal (flicker)",
+            "",
+            f"Consecutive frames t−1, t of each sequence (orbit or walk); {TWARP_DEF}; flicker = "
+            "twarp(output) / twarp(input); each figure the mean over all frame pairs of the group.",
+            "",
+            *_motion_block(result["temporal"], "flicker", "flicker"),
+            "",
+        ]
+    if result.get("stereo"):
+        lines += [
+            "## Stereo",
+            "",
+            f"Left and right eye of each stereo pair as the two frames; {TWARP_DEF}; ratio = "
+            "stereo(output) / stereo(input); each figure the mean over the pairs of the group.",
+            "",
+            *_motion_block(result["stereo"], "ratio", "output / input"),
+            "",
+        ]
     return "\n".join(lines)
+
+
+def _tile(t: torch.Tensor, height: int) -> PILImage.Image:
+    """CHW [0,1] tensor -> PIL image at most ``height`` px high."""
+    from PIL import Image
+
+    arr = (t.clamp(0, 1).permute(1, 2, 0).numpy() * 255 + 0.5).astype(np.uint8)
+    im = Image.fromarray(arr)
+    scale = height / max(im.height, 1)
+    if scale < 1:
+        im = im.resize((max(1, round(im.width * scale)), height), Image.Resampling.BILINEAR)
+    return im
+
+
+def save_strip(frames: list, caption: str, path: Path) -> None:
+    """Consecutive frames of one track as columns; rows input / output / target, labelled."""
+    from PIL import Image, ImageDraw
+
+    cols = [[_tile(t, STRIP_TILE) for t in imgs] for _, *imgs in frames]
+    head, left, gap = 16, 56, 4
+    tw, th = cols[0][0].width, cols[0][0].height
+    canvas = Image.new("RGB", (left + len(cols) * (tw + gap), 2 * head + 3 * (th + gap)), (40, 40, 40))
+    draw = ImageDraw.Draw(canvas)
+    draw.text((4, 2), caption, fill=(255, 255, 255))
+    for c, ((frame, *_), col) in enumerate(zip(frames, cols)):
+        x = left + c * (tw + gap)
+        draw.text((x + 2, head + 2), f"frame {frame}", fill=(220, 220, 220))
+        for r, im in enumerate(col):
+            canvas.paste(im, (x, 2 * head + r * (th + gap)))
+    for r, name in enumerate(("input", "output", "target")):
+        draw.text((4, 2 * head + r * (th + gap) + th // 2), name, fill=(255, 255, 255))
+    with atomic_path(path) as tmp:
+        canvas.save(tmp)
 
 
 def save_grid(grid: list, path: Path) -> None:
@@ -215,14 +438,7 @@ def save_grid(grid: list, path: Path) -> None:
         return
     tiles = []
     for vid, depth, *imgs in grid:
-        row = []
-        for t in imgs:
-            arr = (t.clamp(0, 1).permute(1, 2, 0).numpy() * 255 + 0.5).astype(np.uint8)
-            im = Image.fromarray(arr)
-            scale = GRID_TILE / max(im.height, 1)
-            if scale < 1:
-                im = im.resize((max(1, round(im.width * scale)), GRID_TILE), Image.Resampling.BILINEAR)
-            row.append(im)
+        row = [_tile(t, GRID_TILE) for t in imgs]
         tiles.append((f"{vid} ({depth:g} m)", row))
     head = 16
     w = sum(im.width for im in tiles[0][1]) + 2 * 4
