@@ -1,12 +1,21 @@
-"""`pointlift eval`: Table 3 per depth for baseline and model, from the ONNX file."""
+"""`pointlift eval`: Table 3 per depth (and density) for baseline and model, from the ONNX file; temporal
+(flicker) and stereo scores on tracks of generated sequences."""
 
 import json
+import shutil
 
+import numpy as np
+import onnx
 import pytest
+import torch
+from onnx import TensorProto, helper
 from PIL import Image
 
 from nn_synth import DEPTHS, make_dataset
 from pointlift.cli import main as cli
+from pointlift.data.manifest import Manifest
+from pointlift.evaluate import density_key, twarp
+from pointlift.model_meta import write_metadata
 from pointlift.train import TrainConfig, train
 
 
@@ -89,3 +98,137 @@ def test_eval_errors(setup, tmp_path, capsys):
     assert "no such model" in capsys.readouterr().err
     assert cli(["eval", str(data), "--model", str(tmp_path), "--metrics", "lpipz"]) == 2
     assert "unknown lpipz" in capsys.readouterr().err
+
+
+def _model(path, node):
+    """A one-node pointlift model ("input" -> "output") carrying the required metadata."""
+    x = helper.make_tensor_value_info("input", TensorProto.FLOAT, [1, 3, None, None])
+    y = helper.make_tensor_value_info("output", TensorProto.FLOAT, [1, 3, None, None])
+    graph = helper.make_graph(
+        [node], "m", [x], [y], initializer=[helper.make_tensor("one", TensorProto.FLOAT, [], [1.0])]
+    )
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)])
+    write_metadata(model, {"arch": "fast", "input_name": "input", "output_name": "output", "stride": 4})
+    onnx.save(model, str(path))
+    return path
+
+
+@pytest.fixture(scope="module")
+def tracks(humans, tmp_path_factory):
+    """Tiny generated datasets: an orbit (one track of 3 frames per depth), stereo pairs, two densities;
+    an identity model and an inverting one (1 - x)."""
+    root = tmp_path_factory.mktemp("tracks")
+    person = str(humans / "anny" / "anny_child.glb")
+    common = ["--size", "64", "--depths", "1,2"]
+    sets = {
+        "orbit": ["--views-per-depth", "3", "--orbit", "0.5"],
+        "stereo": ["--views-per-depth", "2", "--stereo", "0.063"],
+        "density": ["--views-per-depth", "1", "--points-levels", "10000,30000"],
+    }
+    out = {}
+    for name, flags in sets.items():
+        assert cli(["generate", person, "--out", str(root / name), *common, *flags]) == 0
+        out[name] = root / name
+    out["identity"] = _model(root / "identity.onnx", helper.make_node("Identity", ["input"], ["output"]))
+    out["invert"] = _model(root / "invert.onnx", helper.make_node("Sub", ["one", "input"], ["output"]))
+    return out
+
+
+def _eval(data, model, out, *flags):
+    assert (
+        cli(
+            [
+                "eval",
+                str(data),
+                "--model",
+                str(model),
+                "--out",
+                str(out),
+                "--metrics",
+                "l1,ssim",
+                "--no-progress",
+                *flags,
+            ]
+        )
+        == 0
+    )
+    return json.loads((out / "eval.json").read_text()), (out / "eval.md").read_text()
+
+
+def test_twarp_by_hand():
+    # 1 x 2 pixels; the foreground is the union: pixel 0 in frame t-1, pixel 1 in frame t
+    g0 = torch.zeros(3, 1, 2)
+    g1 = torch.full((3, 1, 2), 0.5)
+    x0 = torch.zeros(3, 1, 2)
+    x1 = torch.tensor([[[0.5, 0.25]], [[0.5, 0.25]], [[1.0, 0.5]]])
+    m0, m1 = torch.tensor([[[1.0, 0.0]]]), torch.tensor([[[0.0, 0.9]]])
+    # |dx - dg| per channel and pixel: [0, .25], [0, .25], [.5, 0] -> mean 1/6
+    assert twarp(x0, x1, g0, g1, m0, m1) == pytest.approx(1 / 6)
+    only0 = torch.tensor([[[1.0, 0.4]]])  # mask <= 0.5 is background: pixel 0 only
+    assert twarp(x0, x1, g0, g1, only0, only0) == pytest.approx(0.5 / 3)
+    assert np.isnan(twarp(x0, x1, g0, g1, torch.zeros(1, 1, 2), torch.zeros(1, 1, 2)))
+    assert density_key(10000) == "10k" and density_key(300000) == "300k" and density_key(1500) == "1.5k"
+
+
+def test_density_rows(tracks, setup, tmp_path):
+    _, run = setup
+    result, md = _eval(tracks["density"], run / "model.onnx", tmp_path / "ev")
+    assert result["density"].keys() == {"10k", "30k"}
+    assert result["density"]["10k"]["points"] == 10000 and result["density"]["10k"]["views"] == 2
+    assert result["counts"]["10k"] == result["counts"]["30k"] == 2 and result["counts"]["all"] == 4
+    for g in ("10k", "30k"):
+        for m in ("l1", "ssim"):
+            b, o, r = (result["table"][row][g][m] for row in ("baseline", "model", "ratio"))
+            assert b > 0 and r == pytest.approx(o / b) and result["density"][g]["ratio"][m] == r
+    # fewer points, worse input
+    assert result["table"]["baseline"]["10k"]["l1"] > result["table"]["baseline"]["30k"]["l1"]
+    assert "## Density" in md and "| 10k | 2 | model / baseline |" in md and "## Stereo" not in md
+    assert result["summary"]["density"]["30k"]["l1"] == pytest.approx(result["table"]["ratio"]["30k"]["l1"], rel=1e-4)
+    assert result["temporal"] == {} and result["stereo"] == {}
+    assert not (tmp_path / "ev" / "strip.png").exists()
+
+
+def test_identity_model_flicker_is_one(tracks, tmp_path):
+    result, md = _eval(tracks["orbit"], tracks["identity"], tmp_path / "ev")
+    t = result["temporal"]
+    assert sorted(t) == ["1m", "2m", "all"] and result["stereo"] == {} and result["density"] == {}
+    assert t["all"]["pairs"] == 4 and t["1m"]["pairs"] == 2  # 3 frames per track: 2 consecutive pairs
+    for g in t.values():
+        assert g["input"] > 0 and g["output"] == g["input"] and g["flicker"] == 1.0
+    assert result["summary"]["flicker"] == {"1m": 1.0, "2m": 1.0, "all": 1.0}
+    assert "## Temporal (flicker)" in md and "## Density" not in md and "## Stereo" not in md
+    strip = Image.open(tmp_path / "ev" / "strip.png")
+    assert strip.width > 3 * 64 and strip.height > 3 * 64  # 3 frames x (input, output, target)
+
+
+def test_model_that_outputs_the_target_has_no_flicker(tracks, tmp_path):
+    data = tmp_path / "orbit"
+    shutil.copytree(tracks["orbit"], data)
+    for v in Manifest.load(data).views:  # input = 1 - target, so 1 - x gives the target back
+        target = np.asarray(Image.open(data / v.target).convert("RGB"))
+        Image.fromarray(255 - target).save(data / v.input)
+    result, _ = _eval(data, tracks["invert"], tmp_path / "ev")
+    for g in result["temporal"].values():
+        assert g["input"] > 0 and g["output"] == pytest.approx(0, abs=1e-6) and g["flicker"] < 1e-4
+    assert result["table"]["model"]["all"]["l1"] == pytest.approx(0, abs=1e-6)
+
+
+def test_stereo_only_for_stereo_datasets(tracks, tmp_path):
+    result, md = _eval(tracks["stereo"], tracks["identity"], tmp_path / "ev")
+    st = result["stereo"]
+    assert sorted(st) == ["1m", "2m", "all"] and result["temporal"] == {}
+    assert st["all"]["pairs"] == 4 and st["all"]["input"] > 0 and st["all"]["ratio"] == 1.0
+    assert result["summary"]["stereo"]["all"] == 1.0 and "flicker" not in result["summary"]
+    assert "## Stereo" in md and "## Temporal" not in md
+    assert (tmp_path / "ev" / "strip.png").exists()
+
+
+def test_views_keep_whole_tracks(tracks, tmp_path):
+    # 4 stereo pairs over 2 depths: 3 views -> two whole pairs, one per depth
+    result, _ = _eval(tracks["stereo"], tracks["identity"], tmp_path / "st", "--views", "3")
+    assert result["views"] == 4 and result["counts"]["1m"] == result["counts"]["2m"] == 2
+    assert result["stereo"]["1m"]["pairs"] == result["stereo"]["2m"]["pairs"] == 1
+    # orbit tracks of 3 frames: 2 views -> the whole first track
+    result, _ = _eval(tracks["orbit"], tracks["identity"], tmp_path / "or", "--views", "2")
+    assert result["views"] == 3 and sorted(result["temporal"]) == ["1m", "all"]
+    assert result["temporal"]["all"]["pairs"] == 2

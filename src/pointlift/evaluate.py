@@ -57,7 +57,7 @@ class EvalConfig:
     model: str = option(metavar="RUN|MODEL.onnx")
     """A run directory (exported to RUN/model.onnx first; its held-out subjects are used) or an ONNX file."""
     out: str | None = option(None, metavar="DIR")
-    """Where eval.md, eval.json, grid.png go; default: the run, or MODEL-eval/ next to an ONNX file."""
+    """Where eval.md, eval.json, grid.png (and strip.png with tracks) go; default: the run, or MODEL-eval/ next to an ONNX file."""
     views: int | None = option(None, metavar="N")
     """Evaluate about N views spread over depths, default all; tracks (sequences, stereo pairs) are kept whole,
     so with tracks whole tracks are taken until at least N views."""
@@ -156,8 +156,8 @@ def evaluate(
     metric_names: list | None = None,
     progress: bool = True,
 ) -> dict:
-    """Score ``model`` (run dir or .onnx) on ``dataset``; write eval.md/json and grid.png
-    to ``out``; return the eval.json dict."""
+    """Score ``model`` (run dir or .onnx) on ``dataset``; write eval.md/json, grid.png
+    and (with tracks) strip.png to ``out``; return the eval.json dict."""
     import onnxruntime as ort
 
     onnx_path, run, run_val = resolve_model(model, dataset)

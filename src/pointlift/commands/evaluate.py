@@ -5,7 +5,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-HELP = "evaluate a run or model.onnx (onnxruntime) against the raw input: Table 3 per depth + image grid"
+HELP = (
+    "evaluate a run or model.onnx (onnxruntime) against the raw input: Table 3 per depth and density, flicker and "
+    "stereo on tracks + image grid"
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -37,5 +40,6 @@ def run(args: argparse.Namespace) -> int:
         progress=cfg.progress,
     )
     print((Path(result["out"]) / "eval.md").read_text())
-    print(f"wrote {result['out']}/eval.md, eval.json, grid.png")
+    strip = ", strip.png" if (Path(result["out"]) / "strip.png").exists() else ""
+    print(f"wrote {result['out']}/eval.md, eval.json, grid.png{strip}")
     return 0
