@@ -292,7 +292,9 @@ def view_id(subject: str, depth: float, number: int) -> str:
     return f"{subject}_d{depth:g}_{number:04d}"
 
 
-def _frames(cfg: GenerateConfig, index: int, depth: float, k: int, az: float, el: float) -> list[tuple[str, float, float, float]]:
+def _frames(
+    cfg: GenerateConfig, index: int, depth: float, k: int, az: float, el: float
+) -> list[tuple[str, float, float, float]]:
     """(id suffix, azimuth, elevation, eye offset) of each frame of one camera."""
     if cfg.stereo:
         b = cfg.stereo / 2
