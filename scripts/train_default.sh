@@ -112,7 +112,7 @@ T3=$(date +%s)
 
 # 5. model card
 GEN="$GEN" SPLIT="$SPLIT" GEN_EVAL="$(printf '%s\n' "${GEN_EVAL[@]}")" TRAIN="$TRAIN" EVAL="$(printf '%s\n' "${EVALS[@]}")" EXPORT="$EXPORT" INIT="$INIT" RUN="$RUN" OUT="$OUT" DATA="$DATA" HW="$HW" \
-HUMANS="$HUMANS" WORK="$WORK" \
+HUMANS="$HUMANS" WORK="$WORK" VARY="$VARY" \
 T_GEN=$((T1 - T0)) T_TRAIN=$((T2 - T1)) T_EVAL=$((T3 - T2)) $PY - <<'EOF'
 import json, os
 from pathlib import Path
@@ -123,8 +123,6 @@ run, out = Path(e["RUN"]), Path(e["OUT"])
 info = json.loads((run / "run.json").read_text())
 man = Manifest.load(e["DATA"] + ".trainval")
 ev = json.loads((run / "eval.json").read_text())
-t = ev["table"]
-ratio = t["ratio"]["all"]
 
 
 def portable(text: str) -> str:
@@ -135,30 +133,108 @@ def portable(text: str) -> str:
     return text
 
 
+def load_eval(name: str) -> dict:
+    path = run / name / "eval.json" if name else run / "eval.json"
+    return json.loads(path.read_text())
+
+
+def verdict(value: float, limit: float) -> str:
+    return "yes" if value <= limit else "**no**"
+
+
+motion = {k: load_eval(f"eval-{k}") for k in ("orbit", "walk", "stereo")}
+rows = []
+# the issue's acceptance points, each with its measured figure
+for label, st_max, ss_max in (("10k", 0.5, 0.85), ("30k", 0.5, 0.85), ("100k", 0.7, None), ("300k", 1.0, None)):
+    blk = ev.get("density", {}).get(label)
+    if not blk:
+        continue
+    st = blk["ratio"]["stlpips_alex"]
+    ss = blk["ratio"]["ssim"]
+    rows.append(f"| {label} points: ST-LPIPS model / input | {st:.3f}× | ≤ {st_max}× | {verdict(st, st_max)} |")
+    if ss_max:
+        rows.append(f"| {label} points: 1−SSIM model / input | {ss:.3f}× | ≤ {ss_max}× | {verdict(ss, ss_max)} |")
+for name, what in (("orbit", "orbit 0.5°/frame"), ("walk", "walking person, still camera")):
+    for depth in ("1m", "2m"):
+        blk = motion[name].get("temporal", {}).get(depth)
+        if blk:
+            f = blk["flicker"]
+            rows.append(f"| flicker, {what}, {depth} | {f:.3f} | ≤ 0.9 | {verdict(f, 0.9)} |")
+for depth, blk in motion["stereo"].get("stereo", {}).items():
+    rows.append(f"| stereo, {depth}: output / input | {blk['ratio']:.3f} | ≤ 1.0 | {verdict(blk['ratio'], 1.0)} |")
+acceptance = "\n".join(["| figure | measured | target | met |", "|---|---|---|---|", *rows])
+
+# does validation predict the test people? their ST-LPIPS ratios at every validation step
+import csv
+
+with open(run / "log.csv", newline="") as f:
+    log = [r for r in csv.DictReader(f) if r.get("val_stlpips_alex") and r.get("monitor_stlpips_alex")]
+curve = ""
+if log and info.get("monitor_baseline"):
+    vb, mb = info["val_baseline"], info["monitor_baseline"]
+    pick = log if len(log) <= 8 else [log[round(i * (len(log) - 1) / 7)] for i in range(8)]
+    lines = ["| step | validation / input | test people / input |", "|---|---|---|"]
+    lines += [
+        f"| {r['step']} | {float(r['val_stlpips_alex']) / vb:.3f}× | {float(r['monitor_stlpips_alex']) / mb:.3f}× |"
+        for r in pick
+    ]
+    if len(log) >= 3:
+        import numpy as np
+
+        v = np.array([float(r["val_stlpips_alex"]) for r in log])
+        m = np.array([float(r["monitor_stlpips_alex"]) for r in log])
+        lines += ["", f"Pearson correlation of the two over all {len(log)} validations: {np.corrcoef(v, m)[0, 1]:.2f}."]
+    curve = "\n".join(lines)
+
 card = f"""# pointlift default model (`model.onnx`)
 
 Architecture **{info['arch']}** ({info['params']:,} parameters, stride 8), input/output NCHW float32 RGB in [0, 1],
-trained by `pointlift train` on splat/target pairs rendered by `pointlift generate` with the project's splat shader.
+trained by `pointlift train` on splat/target pairs rendered by `pointlift generate` with the project's splat shader,
+under the conditions the viewer meets: any density from 10 k to 300 k points, estimated or true normals,
+depth-sensor noise, lighting on or off, and pairs of nearby frames for a temporal loss.
 
-## Result on held-out people ({', '.join(ev['subjects'])}; {ev['views']} views, onnxruntime)
+## Acceptance on held-out people ({', '.join(ev['subjects'])}; onnxruntime)
 
-ST-LPIPS (alex) of the model is **{ratio['stlpips_alex']:.2f}×** the raw input's; 1-SSIM **{ratio['ssim']:.2f}×**; L1 **{ratio['l1']:.2f}×**.
+{acceptance}
+
 ST-LPIPS is the shift-tolerant LPIPS of `stlpips-pytorch` (BAPPS-trained trunks), not ImageNet LPIPS.
+Every figure is model / raw input on the same views in one run; flicker is twarp(output) / twarp(input) with
+twarp(x) = mean over the person of |(x_t − x_t−1) − (g_t − g_t−1)|, g the target (stereo: the two eyes as the frames).
+
+## Every density ({ev['views']} views: each camera at 10 k, 30 k, 100 k and 300 k points)
 
 {(run / 'eval.md').read_text()}
-The input | output | target grid is `{run}/grid.png` (not shipped: it shows the test people).
+## Orbit (camera turning 0.5° per frame at 1 and 2 m, 100 k points)
+
+{(run / 'eval-orbit' / 'eval.md').read_text()}
+## Walking person (CesiumMan, a still camera at 72 Hz)
+
+{(run / 'eval-walk' / 'eval.md').read_text()}
+## Stereo (two eyes 63 mm apart)
+
+{(run / 'eval-stereo' / 'eval.md').read_text()}
+The input | output | target grids and the frame strips (`grid.png`, `strip.png`) are in `{run}` and its
+`eval-*` folders (not shipped: they show the test people).
+
+## Does validation predict the test people?
+
+The test people are scored at every validation too (never used for any choice) so that this can be seen:
+
+{curve or '(no monitored validations in this run)'}
 
 ## Data
 - dataset: `{e['DATA']}` — {len(man.views)} views at {man.size[0]}×{man.size[1]}, depths {sorted({v.depth for v in man.views})} m, seed {man.seed}
+- per view (data/variation.py): `{e['VARY']}`
 - subjects ({len(man.subjects)}): {', '.join(s.name for s in man.subjects)}
 - training subjects: {', '.join(info['train_subjects'])}
 - validation (checkpoint choice): {', '.join(info['val_subjects'])}
-- test (evaluation only, never seen in training or checkpoint choice): {', '.join(ev['subjects'])}
+- test (evaluation and monitoring only, never trained on or used for a choice): {', '.join(ev['subjects'])}
 - input density: {json.dumps(man.input_points)}; splat parameters are in the model metadata (`pointlift.splat`)
 - sources and licences: see ../shared/data/humans/README.md (CC0 / CC-BY); the pairs themselves are not shipped
 
 ## Training
-- loss `{info['loss']}`, Adam lr {info['lr']} ({info['config'].get('schedule', 'constant')} schedule), batch {info['batch']} × {info['world_size']} process(es), crops {info['crop']} px
+- loss `{info['loss']}` + temporal term × {info['config'].get('temporal', 0)}, Adam lr {info['lr']} ({info['config'].get('schedule', 'constant')} schedule), batch {info['batch']} × {info['world_size']} process(es), crops {info['crop']} px
+- started from: {info.get('init') or 'random weights'}
 - {info['step']} steps ({info['epochs']} epochs over {info['train_views']} training views); best validation step {info['best_step']} (ST-LPIPS {info['best_val']:.4f} vs input {info['val_baseline']:.4f})
 - hardware: {info['hardware']} ({e['HW']})
 - wall time: generation {int(e['T_GEN'])} s, training {int(e['T_TRAIN'])} s (this invocation; {info['wall_s']:.0f} s of training steps in total), evaluation + export {int(e['T_EVAL'])} s
@@ -169,7 +245,9 @@ From the repository root, with `HUMANS=../shared/data/humans` (the data root) an
 ```
 {e['GEN']}
 {e['SPLIT']}
+{e['GEN_EVAL']}
 {e['TRAIN']}
+{e['EXPORT']}
 {e['EVAL']}
 {e['EXPORT']}
 ```
