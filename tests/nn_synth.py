@@ -54,10 +54,18 @@ def _png(path, arr):
 
 
 def make_dataset(
-    folder, subjects=("ann", "bob", "cid"), views_per_depth=2, size=64, seed=0, cast: bool = False
+    folder,
+    subjects=("ann", "bob", "cid"),
+    views_per_depth=2,
+    size=64,
+    seed=0,
+    cast: bool = False,
+    pairs: bool = False,
 ) -> Path:
     """Write the dataset to ``folder`` and return it. ``cast``: the input is the target
-    under a grey colour cast instead of dots (a trivially learnable task)."""
+    under a grey colour cast instead of dots (a trivially learnable task). ``pairs``: every
+    view is a two-frame track (like ``generate --pair-step``): frame 1 (id ``..._b``) is frame 0
+    with input, target and mask all shifted 2 px to the right (a small, consistent motion)."""
     folder = Path(folder)
     for sub in ("input", "target", "mask"):
         (folder / sub).mkdir(parents=True, exist_ok=True)
@@ -70,25 +78,30 @@ def make_dataset(
         man.subjects.append(SubjectRecord(name=name, source=f"synthetic:{name}", kind="mesh", licence="CC0-1.0"))
         for depth in DEPTHS:
             for j in range(views_per_depth):
-                vid = f"{name}_{int(depth)}m_{j}"
                 target, mask = _blobs(rng, size, scale=min(1.0, 1.5 / depth))
                 inp = 0.6 * target + 0.2 if cast else _dots(rng, target, mask, depth)
-                _png(folder / "target" / f"{vid}.png", target)
-                _png(folder / "input" / f"{vid}.png", inp)
-                Image.fromarray((mask * 255).astype(np.uint8)).save(folder / "mask" / f"{vid}.png")
-                man.views.append(
-                    ViewRecord(
-                        id=vid,
-                        subject=name,
-                        depth=depth,
-                        azimuth=float(j * 90),
-                        elevation=0.0,
-                        intrinsics=[[f, 0, size / 2], [0, f, size / 2], [0, 0, 1]],
-                        extrinsics=np.eye(4).tolist(),
-                        input=f"input/{vid}.png",
-                        target=f"target/{vid}.png",
-                        mask=f"mask/{vid}.png",
+                frames = [("", 0)] + ([("_b", 2)] if pairs else [])
+                for frame, (suffix, shift) in enumerate(frames):
+                    vid = f"{name}_{int(depth)}m_{j}{suffix}"
+                    _png(folder / "target" / f"{vid}.png", np.roll(target, shift, axis=1))
+                    _png(folder / "input" / f"{vid}.png", np.roll(inp, shift, axis=1))
+                    m = (np.roll(mask, shift, axis=1) * 255).astype(np.uint8)
+                    Image.fromarray(m).save(folder / "mask" / f"{vid}.png")
+                    man.views.append(
+                        ViewRecord(
+                            id=vid,
+                            subject=name,
+                            depth=depth,
+                            azimuth=float(j * 90),
+                            elevation=0.0,
+                            intrinsics=[[f, 0, size / 2], [0, f, size / 2], [0, 0, 1]],
+                            extrinsics=np.eye(4).tolist(),
+                            input=f"input/{vid}.png",
+                            target=f"target/{vid}.png",
+                            mask=f"mask/{vid}.png",
+                            track=f"{name}_{int(depth)}m_{j}" if pairs else "",
+                            frame=frame,
+                        )
                     )
-                )
     man.save(folder)
     return folder

@@ -6,12 +6,19 @@ A run directory holds::
                  input density, image size), progress, wall time, hardware
     last.pt      latest checkpoint: model, Adam state, step, RNG states, best so far
     best.pt      checkpoint with the lowest validation ST-LPIPS (alex) so far
-    log.csv      one row per logged step (loss terms, speed, validation)
-    loss.png     the loss curve
+    log.csv      one row per logged step (loss terms, speed, validation, monitor)
+    loss.png     the loss curve and validation (and monitor) ST-LPIPS over the input's
 
 Design choices:
 - Validation is on held-out *subjects* (people the net never sees), full
-  views spread over the depths; ``best.pt`` is chosen on it.
+  views spread over the depths; ``best.pt`` is chosen on it. ``--monitor-subjects``
+  are scored the same way at each validation but never choose a checkpoint: the
+  curve of both shows whether validation progress predicts held-out people.
+- Tracks count once (frame 0; ``PairDataset(first_frames=True)``) in training,
+  validation and monitoring. ``--temporal W`` adds W x ``temporal_loss`` between
+  frame 0 and frame 1 of each pair, both through one forward; the image loss
+  stays on frame 0, so a W > 0 run sees the same image-loss samples as W = 0 and
+  the ablation isolates the temporal term.
 - Data order and crops are pure functions of (seed, global sample position)
   (``pointlift.data.dataset``), so ``--resume`` continues exactly: N steps
   straight equal N/2 steps + resume N/2 steps. Checkpoints are written
@@ -47,7 +54,7 @@ from typing import IO, Literal
 import numpy as np
 import torch
 
-from .data.dataset import CropStream, PairDataset, StepSampler, spread_over_depths, subjects_of
+from .data.dataset import PARTNER_KEYS, CropStream, PairDataset, StepSampler, spread_over_depths, subjects_of
 from .atomic import atomic_json, atomic_path
 from .config_cli import option
 from .data.manifest import Manifest
@@ -55,7 +62,7 @@ from .errors import PointliftError, fail
 from .nn import metrics
 from .nn.arch import build, count_params, crop_to_stride, stride as arch_stride
 from .nn.checkpoint import resume_state, rng_state
-from .nn.losses import DEFAULT_LOSS, Loss
+from .nn.losses import DEFAULT_LOSS, Loss, temporal_loss
 
 VAL_METRIC = "stlpips_alex"
 
@@ -100,6 +107,12 @@ class TrainConfig:
     (at least 1), picked by seed."""
     val_views: int = 16
     """Held-out views per validation (spread over depths)."""
+    monitor_subjects: list = option(default_factory=list, metavar="A,B", parse=_subject_list)
+    """Subjects scored like the validation ones at every validation (log.csv ``monitor_stlpips_alex``,
+    loss.png) but never used to choose best.pt, nor trained on; default none."""
+    temporal: float = option(0.0, metavar="W")
+    """Weight of the temporal term: W x mean over the foreground of |(out_b - out_a) - (target_b - target_a)|
+    for the two frames of each track (a dataset from ``pointlift generate --pair-step 2``); 0 = off."""
     save_every: int = 200
     """Checkpoint and validate every N steps."""
     log_every: int = option(1, cli=False)
@@ -159,10 +172,21 @@ def pick_device(name: str) -> torch.device:
     return torch.device("cpu")
 
 
-def split_subjects(folder: str | Path, val_subjects: list | None, seed: int) -> tuple[list, list]:
+def split_subjects(
+    folder: str | Path, val_subjects: list | None, seed: int, monitor: list | None = None
+) -> tuple[list, list]:
     """(train, val) subject names. ``val_subjects`` = [] means no hold-out
-    (validation then runs on training views, which run.json records)."""
+    (validation then runs on training views, which run.json records). ``monitor`` subjects are
+    neither trained on nor picked for validation."""
     names = subjects_of(folder)
+    monitor = list(monitor or [])
+    unknown = [m for m in monitor if m not in names]
+    if unknown:
+        raise fail(
+            Path(folder) / "manifest.json",
+            f"--monitor-subjects: no subject(s) {', '.join(unknown)} (have: {', '.join(names)})",
+        )
+    names = [n for n in names if n not in set(monitor)]
     if val_subjects is None:
         if len(names) < 2:
             raise fail(
@@ -174,6 +198,12 @@ def split_subjects(folder: str | Path, val_subjects: list | None, seed: int) -> 
         val = sorted(names[i] for i in order[:n_val])
     else:
         val = list(val_subjects)
+        both = [v for v in val if v in set(monitor)]
+        if both:
+            raise fail(
+                Path(folder) / "manifest.json",
+                f"--val-subjects and --monitor-subjects overlap ({', '.join(both)}): monitor people must stay unseen",
+            )
         unknown = [v for v in val if v not in names]
         if unknown:
             raise fail(
@@ -227,12 +257,21 @@ def plot_log(run: Path) -> None:
     ax.set_ylabel("loss")
     val = [(int(r["step"]), float(r["val_stlpips_alex"])) for r in rows if r.get("val_stlpips_alex")]
     if val:
+        # as ratios over the input's score, so validation and monitor people share one axis
         ax2 = ax.twinx()
-        ax2.plot(*zip(*val), "o-", color="C3", ms=3, label="val ST-LPIPS (alex)")
         info = json.loads((run / "run.json").read_text())
-        if info.get("val_baseline"):
-            ax2.axhline(info["val_baseline"], color="C3", ls="--", lw=0.8, label="val baseline (input)")
-        ax2.set_ylabel("validation ST-LPIPS (alex)")
+        curves = [
+            ("val", "val_stlpips_alex", "val_baseline", "C3"),
+            ("monitor", "monitor_stlpips_alex", "monitor_baseline", "C2"),
+        ]
+        for name, col, base_key, colour in curves:
+            pts = [(int(r["step"]), float(r[col])) for r in rows if r.get(col)]
+            base = info.get(base_key)
+            if pts and base:
+                xs, ys = zip(*pts)
+                ax2.plot(xs, np.array(ys) / base, "o-", color=colour, ms=3, label=f"{name} ST-LPIPS (alex) / input")
+        ax2.axhline(1.0, color="0.4", ls="--", lw=0.8, label="input")
+        ax2.set_ylabel("ST-LPIPS (alex), model / input")
         ax2.legend(loc="upper right", fontsize=8)
     ax.legend(loc="upper left", fontsize=8)
     ax.set_title(run.name)
@@ -327,12 +366,24 @@ class Trainer:
         if cfg.crop % s:
             raise PointliftError(f"--crop {cfg.crop} must be a multiple of {s} (the stride of {cfg.arch})")
         manifest = Manifest.load(cfg.dataset)
-        train_subjects, val_subjects = split_subjects(cfg.dataset, cfg.val_subjects, cfg.seed)
+        if not cfg.temporal >= 0:
+            raise PointliftError(f"--temporal {cfg.temporal}: expected a weight >= 0")
+        train_subjects, val_subjects = split_subjects(cfg.dataset, cfg.val_subjects, cfg.seed, cfg.monitor_subjects)
         cfg.val_subjects = val_subjects
-        self.pairs = PairDataset(cfg.dataset, train_subjects)
-        self.val_pairs = PairDataset(cfg.dataset, val_subjects or train_subjects)
+        self.pairs = PairDataset(cfg.dataset, train_subjects, first_frames=True)
+        self.val_pairs = PairDataset(cfg.dataset, val_subjects or train_subjects, first_frames=True)
         self.val_idx = spread_over_depths(self.val_pairs.views, cfg.val_views)
-        self.stream = CropStream(self.pairs, cfg.crop, cfg.seed)
+        self.mon_pairs = (
+            PairDataset(cfg.dataset, cfg.monitor_subjects, first_frames=True) if cfg.monitor_subjects else None
+        )
+        self.mon_idx = spread_over_depths(self.mon_pairs.views, cfg.val_views) if self.mon_pairs else []
+        if cfg.temporal > 0 and not any(self.pairs.partner_of(i) for i in range(len(self.pairs))):
+            raise fail(
+                Path(cfg.dataset) / "manifest.json",
+                f"--temporal {cfg.temporal:g}: no training view has a partner frame (make pairs with "
+                "`pointlift generate --pair-step 2`)",
+            )
+        self.stream = CropStream(self.pairs, cfg.crop, cfg.seed, partners=cfg.temporal > 0)
         self.per_step = cfg.batch * self.world
         self.total = (
             cfg.steps if cfg.steps is not None else math.ceil((cfg.epochs or 0.0) * len(self.pairs) / self.per_step)
@@ -389,6 +440,9 @@ class Trainer:
                 "val_split": "subjects" if val_subjects else "none (validation on training views)",
                 "train_views": len(self.pairs),
                 "val_views": [self.val_pairs.views[i].id for i in self.val_idx],
+                "monitor_subjects": list(cfg.monitor_subjects),
+                "monitor_views": [self.mon_pairs.views[i].id for i in self.mon_idx] if self.mon_pairs else [],
+                "temporal": cfg.temporal,
                 "splat": manifest.splat,
                 "input_points": manifest.input_points,
                 "image_size": [w, h],
@@ -405,6 +459,10 @@ class Trainer:
             self.info["val_baseline"] = validate(
                 self.model, self.val_pairs, self.val_idx, self.device, self.s, what="input"
             )
+        if self.mon_pairs is not None and "monitor_baseline" not in self.info:
+            self.info["monitor_baseline"] = validate(
+                self.model, self.mon_pairs, self.mon_idx, self.device, self.s, what="input"
+            )
         atomic_json(self.info, run / "run.json")
         _trim_log(run / "log.csv", self.done)
 
@@ -414,12 +472,27 @@ class Trainer:
         device, cfg = self.device, self.cfg
         x = batch["input"].to(device, non_blocking=True)
         y = batch["target"].to(device, non_blocking=True)
+        pair, n = cfg.temporal > 0, x.shape[0]
+        if pair:  # frame b rides in the same forward (one DDP forward per backward)
+            x = torch.cat([x, batch[PARTNER_KEYS["input"]].to(device, non_blocking=True)])
         if device.type == "cuda":
             x = x.contiguous(memory_format=torch.channels_last)
             y = y.contiguous(memory_format=torch.channels_last)
         with torch.autocast(device.type, dtype=self.amp_dtype, enabled=self.use_amp):
-            out = self.net(x)
-            loss, parts = self.loss_fn(out.float(), y)
+            out = self.net(x).float()
+            loss, parts = self.loss_fn(out[:n] if pair else out, y)
+            if pair:
+                t = temporal_loss(
+                    out[:n],
+                    out[n:],
+                    y,
+                    batch[PARTNER_KEYS["target"]].to(device),
+                    batch["mask"].to(device),
+                    batch[PARTNER_KEYS["mask"]].to(device),
+                    batch["paired"].to(device),
+                )
+                parts["temporal"] = t
+                loss = loss + cfg.temporal * t
         self.opt.zero_grad(set_to_none=True)
         for group in self.opt.param_groups:
             group["lr"] = lr_at(cfg, self.done, self.total)
@@ -475,23 +548,26 @@ class Trainer:
         if (self.run_dir / "log.csv").exists():
             plot_log(self.run_dir)
 
-    def validate_and_checkpoint(self) -> float | None:
-        """Main process, every ``save_every`` steps and at the end: validate, keep best.pt; else None."""
+    def validate_and_checkpoint(self) -> tuple[float, float | None] | None:
+        """Main process, every ``save_every`` steps and at the end: validate, keep best.pt (chosen on
+        validation alone), score the monitor subjects; returns (val, monitor or None), else None."""
         if not self.main or not (self.done % self.cfg.save_every == 0 or self.done == self.total):
             return None
         val = validate(self.model, self.val_pairs, self.val_idx, self.device, self.s)
         if val < self.best_val:
             self.best_val, self.best_step = val, self.done
             _save_checkpoint(self.checkpoint(), self.run_dir / "best.pt")
-        return val
+        mon = validate(self.model, self.mon_pairs, self.mon_idx, self.device, self.s) if self.mon_pairs else None
+        return val, mon
 
-    def log(self, values: dict[str, float], val: float | None, dt: float) -> None:
+    def log(self, values: dict[str, float], scores: tuple[float, float | None] | None, dt: float) -> None:
         """A log.csv row (every ``log_every`` steps, at validations and at the end)."""
         if self._log_file is None:
             return
         cfg, step = self.cfg, self.done
-        if not (step % cfg.log_every == 0 or val is not None or step == self.total):
+        if not (step % cfg.log_every == 0 or scores is not None or step == self.total):
             return
+        val, mon = scores if scores is not None else (None, None)
         row = {
             "step": step,
             "epoch": round(step * self.per_step / len(self.pairs), 4),
@@ -500,6 +576,8 @@ class Trainer:
             "wall_s": round(self.wall, 2),
             "val_stlpips_alex": "" if val is None else round(val, 6),
         }
+        if self.mon_pairs is not None:  # the column exists only in runs that monitor (old logs resume as they are)
+            row["monitor_stlpips_alex"] = "" if mon is None else round(mon, 6)
         if self._writer is None:
             self._writer = csv.DictWriter(self._log_file, fieldnames=list(row))
             if self._log_file.tell() == 0:
@@ -549,11 +627,11 @@ class Trainer:
                 now = time.perf_counter()
                 dt, t_last = now - t_last, now
                 self.wall += dt
-                val = self.validate_and_checkpoint()
-                if val is not None:
+                scores = self.validate_and_checkpoint()
+                if scores is not None:
                     t_last = time.perf_counter()  # validation time is not training speed
                 if self.main:
-                    self.log(values, val, dt)
+                    self.log(values, scores, dt)
                     if bar is not None:
                         bar.update(1)
                         post = {"loss": f"{values['loss']:.4f}"}

@@ -1,7 +1,11 @@
 """torch Datasets over a pointlift dataset folder (contract 3, ``manifest.json``).
 
 ``PairDataset`` gives whole views (input, target, mask as float tensors, plus the
-view record); ``CropStream`` gives the training crops. Training order and
+view record); ``CropStream`` gives the training crops. With ``first_frames`` a
+track (views sharing ``ViewRecord.track``, e.g. a ``--pair-step 2`` pair) counts
+once, as its frame 0, so an epoch means the same with and without pairs; its
+next frame is the view's *partner* (``partner_of``), the frame b of the
+temporal loss, cut at the same window and flipped together with frame a. Training order and
 crops are pure functions of (seed, global sample position): position ``k`` is
 view ``perm_e[k mod N]`` of the seeded permutation of epoch ``e = k // N``, cut
 at a crop drawn from a generator seeded by (seed, k). So a resumed run sees
@@ -48,9 +52,12 @@ def load_mask(path: str | os.PathLike[str]) -> torch.Tensor:
 
 
 class PairDataset(torch.utils.data.Dataset):
-    """Whole views of a dataset folder, optionally only some subjects."""
+    """Whole views of a dataset folder, optionally only some subjects; ``first_frames``: only lone
+    views and frame 0 of each track (the others stay reachable as partners)."""
 
-    def __init__(self, folder: str | os.PathLike[str], subjects: Iterable[str] | None = None) -> None:
+    def __init__(
+        self, folder: str | os.PathLike[str], subjects: Iterable[str] | None = None, first_frames: bool = False
+    ) -> None:
         self.folder = Path(folder)
         self.manifest = Manifest.load(self.folder)
         names = {s.name for s in self.manifest.subjects}
@@ -66,12 +73,18 @@ class PairDataset(torch.utils.data.Dataset):
         else:
             self.views = list(self.manifest.views)
         self.views.sort(key=lambda v: v.id)
+        # frame 1 of each track (the pair's frame b), by track name
+        self._second = {v.track: v for v in self.views if v.track and v.frame == 1}
+        if first_frames:
+            self.views = [v for v in self.views if not v.track or v.frame == 0]
 
-    def __len__(self) -> int:
-        return len(self.views)
-
-    def __getitem__(self, i: int) -> dict[str, Any]:
+    def partner_of(self, i: int) -> ViewRecord | None:
+        """The next frame of view ``i``'s track when ``i`` is its frame 0, else None."""
         v = self.views[i]
+        return self._second.get(v.track) if v.track and v.frame == 0 else None
+
+    def load(self, v: ViewRecord) -> dict[str, Any]:
+        """One view's tensors (see ``__getitem__``)."""
         return {
             "input": load_rgb(self.folder / v.input),
             "target": load_rgb(self.folder / v.target),
@@ -79,6 +92,12 @@ class PairDataset(torch.utils.data.Dataset):
             "depth": float(v.depth),
             "id": v.id,
         }
+
+    def __len__(self) -> int:
+        return len(self.views)
+
+    def __getitem__(self, i: int) -> dict[str, Any]:
+        return self.load(self.views[i])
 
 
 def subjects_of(folder: str | Path) -> list[str]:
@@ -137,16 +156,24 @@ def person_crop(mask: torch.Tensor, size: int, gen: torch.Generator, bias: float
     return y, x
 
 
-class CropStream(torch.utils.data.Dataset):
-    """Training crops indexed by global sample position (see module docstring)."""
+CROP_KEYS = ("input", "target", "mask")
+PARTNER_KEYS = {"input": "input2", "target": "target2", "mask": "mask2"}
+"""Batch keys of the partner frame (``CropStream(partners=True)``); ``paired`` is 1.0 where there is one."""
 
-    def __init__(self, pairs: PairDataset, crop: int, seed: int, flip: bool = True) -> None:
+
+class CropStream(torch.utils.data.Dataset):
+    """Training crops indexed by global sample position (see module docstring). ``partners``: each
+    sample also brings its partner frame's crop (``PARTNER_KEYS``, same window and flip; frame a
+    itself where the view has no partner, with ``paired`` 0.0). The partner draws no random
+    numbers, so frame a's crops are the same with and without it."""
+
+    def __init__(self, pairs: PairDataset, crop: int, seed: int, flip: bool = True, partners: bool = False) -> None:
         if len(pairs) == 0:
             raise fail(pairs.folder / "manifest.json", "no training views")
         w, h = pairs.manifest.size
         if crop > min(w, h):
             raise fail(pairs.folder / "manifest.json", f"crop {crop} is larger than the images ({w}x{h})")
-        self.pairs, self.crop, self.seed, self.flip = pairs, crop, seed, flip
+        self.pairs, self.crop, self.seed, self.flip, self.partners = pairs, crop, seed, flip, partners
         self._perms: dict[int, torch.Tensor] = {}
 
     def view_index(self, k: int) -> int:
@@ -163,14 +190,21 @@ class CropStream(torch.utils.data.Dataset):
         return 2**62
 
     def __getitem__(self, k: int) -> dict[str, Any]:
-        s = self.pairs[self.view_index(k)]
+        i = self.view_index(k)
+        s = self.pairs[i]
         gen = torch.Generator().manual_seed(_mix(self.seed, 2, k))
         y, x = person_crop(s["mask"], self.crop, gen)
         c = self.crop
-        out = {key: s[key][:, y : y + c, x : x + c] for key in ("input", "target", "mask")}
+        out = {key: s[key][:, y : y + c, x : x + c] for key in CROP_KEYS}
+        if self.partners:
+            partner = self.pairs.partner_of(i)
+            b = self.pairs.load(partner) if partner is not None else s
+            out |= {PARTNER_KEYS[key]: b[key][:, y : y + c, x : x + c] for key in CROP_KEYS}
         if self.flip and torch.rand(1, generator=gen) < 0.5:  # a mirrored person is still a person
             out = {key: t.flip(-1) for key, t in out.items()}
         out["depth"] = s["depth"]
+        if self.partners:
+            out["paired"] = 1.0 if partner is not None else 0.0
         return out
 
 

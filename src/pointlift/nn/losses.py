@@ -67,3 +67,23 @@ class Loss(nn.Module):
             parts[name] = value
             total = total + w * value
         return cast(torch.Tensor, total), parts  # a sum of at least one term
+
+
+def temporal_loss(
+    out_a: torch.Tensor,
+    out_b: torch.Tensor,
+    target_a: torch.Tensor,
+    target_b: torch.Tensor,
+    mask_a: torch.Tensor,
+    mask_b: torch.Tensor,
+    paired: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """LookinGood-style temporal term of two frames a, b (NCHW, masks N1HW in [0, 1]): the mean over
+    the foreground (the union of the two target masks) and the channels of
+    ``|(out_b - out_a) - (target_b - target_a)|``: the output should change as the target does.
+    ``paired`` (N, 1.0/0.0) leaves out samples without a frame b; 0 when no foreground is left."""
+    fg = torch.maximum(mask_a, mask_b)
+    if paired is not None:
+        fg = fg * paired.to(fg.dtype).view(-1, 1, 1, 1)
+    diff = ((out_b - out_a) - (target_b - target_a)).abs()
+    return (diff * fg).sum() / (fg.sum() * diff.shape[1]).clamp_min(1.0)
