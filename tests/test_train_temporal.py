@@ -23,20 +23,20 @@ def paired(tmp_path_factory):
 
 
 def _cfg(data, out, **kw):
-    base = dict(
-        dataset=str(data),
-        out=str(out),
-        steps=4,
-        batch=2,
-        crop=32,
-        lr=3e-3,
-        loss="l1",
-        save_every=2,
-        val_views=2,
-        progress=False,
-        workers=0,
-        val_subjects=["bob"],
-    )
+    base = {
+        "dataset": str(data),
+        "out": str(out),
+        "steps": 4,
+        "batch": 2,
+        "crop": 32,
+        "lr": 3e-3,
+        "loss": "l1",
+        "save_every": 2,
+        "val_views": 2,
+        "progress": False,
+        "workers": 0,
+        "val_subjects": ["bob"],
+    }
     return TrainConfig(**{**base, **kw})
 
 
@@ -90,7 +90,7 @@ def test_tracks_count_once_and_partner_crops_share_the_window_and_the_flip(paire
 
 
 def test_temporal_weight_changes_training_and_resumes_exactly_with_a_monitor(paired, tmp_path):
-    kw = dict(steps=6, temporal=2.0, monitor_subjects=["dan"])
+    kw = {"steps": 6, "temporal": 2.0, "monitor_subjects": ["dan"]}
     off = train(_cfg(paired, tmp_path / "off", steps=6, monitor_subjects=["dan"]))
     on = train(_cfg(paired, tmp_path / "on", **kw))
     a, _ = _weights(tmp_path / "off")
