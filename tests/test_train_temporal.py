@@ -3,6 +3,9 @@ never-chosen-on validation curve): the term's values, the paired crops, training
 
 import csv
 import json
+import os
+import subprocess
+import sys
 
 import pytest
 import torch
@@ -65,6 +68,9 @@ def test_temporal_term_is_zero_for_an_identity_on_consistent_motion_and_hand_che
     # outside the union of the masks nothing counts; a sample without a partner counts nowhere
     assert float(temporal_loss(a, a, a, b, mask_a, mask_a)) == 0.0
     assert float(temporal_loss(a, a, a, b, mask_a, mask_b, torch.tensor([0.0]))) == 0.0
+    # per sample, then the batch mean: a second, partnerless sample halves it
+    two = [torch.cat([t, t]) for t in (a, a, a, b, mask_a, mask_b)]
+    assert float(temporal_loss(*two, torch.tensor([1.0, 0.0]))) == pytest.approx(0.5 / 4 / 2)
 
 
 def test_tracks_count_once_and_partner_crops_share_the_window_and_the_flip(paired):
@@ -139,3 +145,21 @@ def test_bad_combinations_are_one_line_errors(paired, tmp_path, capsys):
         err = capsys.readouterr().err.strip()
         assert message in err and len(err.splitlines()) == 1, err
     assert not (tmp_path / "r" / "last.pt").exists()
+
+
+def test_ddp_two_gloo_processes_match_one_process_with_the_temporal_term(paired, tmp_path):
+    """2 processes x batch 2 == 1 process x batch 4 with --temporal: the pairs shard with their samples."""
+    train(_cfg(paired, tmp_path / "one", steps=2, batch=4, temporal=1.0))
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2", "-m"]
+    cmd += ["pointlift.cli", "train", str(paired), "--out", str(tmp_path / "two"), "--steps", "2", "--batch", "2"]
+    cmd += ["--crop", "32", "--lr", "3e-3", "--loss", "l1", "--val-views", "2", "--val-subjects", "bob"]
+    cmd += ["--save-every", "2", "--temporal", "1", "--workers", "0", "--no-progress", "--device", "cpu"]
+    res = subprocess.run(cmd, env={**os.environ, "OMP_NUM_THREADS": "1"}, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-3000:]
+    a, _ = _weights(tmp_path / "one")
+    b, _ = _weights(tmp_path / "two")
+    for k in a:
+        assert torch.allclose(a[k], b[k], atol=1e-5, rtol=0), k
+    assert [float(r["temporal"]) for r in _rows(tmp_path / "one")] == pytest.approx(
+        [float(r["temporal"]) for r in _rows(tmp_path / "two")], rel=1e-5
+    )

@@ -78,12 +78,15 @@ def temporal_loss(
     mask_b: torch.Tensor,
     paired: torch.Tensor | None = None,
 ) -> torch.Tensor:
-    """LookinGood-style temporal term of two frames a, b (NCHW, masks N1HW in [0, 1]): the mean over
-    the foreground (the union of the two target masks) and the channels of
-    ``|(out_b - out_a) - (target_b - target_a)|``: the output should change as the target does.
-    ``paired`` (N, 1.0/0.0) leaves out samples without a frame b; 0 when no foreground is left."""
+    """LookinGood-style temporal term of two frames a, b (NCHW, masks N1HW in [0, 1]): per sample the
+    mean over its foreground (the union of the two target masks) and the channels of
+    ``|(out_b - out_a) - (target_b - target_a)|`` (the output should change as the target does), then
+    the batch mean, like every other term (so DDP's averaged gradients equal one process's).
+    ``paired`` (N, 1.0/0.0): a sample without a frame b, like one without foreground, adds 0."""
     fg = torch.maximum(mask_a, mask_b)
-    if paired is not None:
-        fg = fg * paired.to(fg.dtype).view(-1, 1, 1, 1)
     diff = ((out_b - out_a) - (target_b - target_a)).abs()
-    return (diff * fg).sum() / (fg.sum() * diff.shape[1]).clamp_min(1.0)
+    area = fg.sum(dim=(1, 2, 3)) * diff.shape[1]
+    per_sample = (diff * fg).sum(dim=(1, 2, 3)) / area.clamp_min(1e-6)
+    if paired is not None:
+        per_sample = per_sample * paired.to(per_sample.dtype)
+    return per_sample.mean()
