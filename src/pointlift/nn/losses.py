@@ -67,3 +67,26 @@ class Loss(nn.Module):
             parts[name] = value
             total = total + w * value
         return cast(torch.Tensor, total), parts  # a sum of at least one term
+
+
+def temporal_loss(
+    out_a: torch.Tensor,
+    out_b: torch.Tensor,
+    target_a: torch.Tensor,
+    target_b: torch.Tensor,
+    mask_a: torch.Tensor,
+    mask_b: torch.Tensor,
+    paired: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """LookinGood-style temporal term of two frames a, b (NCHW, masks N1HW in [0, 1]): per sample the
+    mean over its foreground (the union of the two target masks) and the channels of
+    ``|(out_b - out_a) - (target_b - target_a)|`` (the output should change as the target does), then
+    the batch mean, like every other term (so DDP's averaged gradients equal one process's).
+    ``paired`` (N, 1.0/0.0): a sample without a frame b, like one without foreground, adds 0."""
+    fg = torch.maximum(mask_a, mask_b)
+    diff = ((out_b - out_a) - (target_b - target_a)).abs()
+    area = fg.sum(dim=(1, 2, 3)) * diff.shape[1]
+    per_sample = (diff * fg).sum(dim=(1, 2, 3)) / area.clamp_min(1e-6)
+    if paired is not None:
+        per_sample = per_sample * paired.to(per_sample.dtype)
+    return per_sample.mean()
