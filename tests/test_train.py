@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -218,3 +219,52 @@ def test_bad_arguments_are_one_line_errors(data, tmp_path, capsys):
     assert "zed" in capsys.readouterr().err
     assert cli(["train", str(tmp_path / "nothing"), "--out", str(tmp_path / "r"), "--steps", "2"]) == 2
     assert "manifest.json" in capsys.readouterr().err
+
+
+def test_init_starts_from_an_onnx_model_or_a_checkpoint(data, tmp_path, capsys):
+    """--init loads the shipped ONNX model's weights exactly (its outputs match onnxruntime's), or
+    a run's checkpoint; another architecture or a foreign file is one line."""
+    import onnxruntime as ort
+
+    from pointlift.nn.arch import build
+    from pointlift.nn.checkpoint import init_weights
+
+    shipped = Path(__file__).resolve().parents[1] / "models/default/model.onnx"
+    net = build("fast")
+    assert "18 tensors" in init_weights(shipped, net, "fast")
+    x = torch.rand(1, 3, 64, 64)
+    sess = ort.InferenceSession(str(shipped), providers=["CPUExecutionProvider"])
+    want = sess.run(None, {sess.get_inputs()[0].name: x.numpy()})[0]
+    np.testing.assert_allclose(net(x).detach().numpy(), want, atol=1e-5)
+
+    train(_cfg(data, tmp_path / "a", steps=1, lr=1e-12, init=str(shipped)))
+    info = json.loads((tmp_path / "a/run.json").read_text())
+    assert info["init"].startswith("model.onnx (fast")
+    started, _ = _weights(tmp_path / "a")
+    for k, v in net.state_dict().items():  # a step of lr 1e-12 leaves the loaded weights
+        assert torch.allclose(started[k], v, atol=1e-6), k
+    train(_cfg(data, tmp_path / "b", steps=1, init=str(tmp_path / "a/last.pt")))
+    assert json.loads((tmp_path / "b/run.json").read_text())["init"].startswith("last.pt (fast")
+
+    with pytest.raises(PointliftError, match="is a 'fast' model, this run trains 'paper'"):
+        init_weights(shipped, build("paper"), "paper")
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    assert (
+        cli(
+            [
+                "train",
+                str(data),
+                "--out",
+                str(tmp_path / "c"),
+                "--steps",
+                "1",
+                "--crop",
+                "32",
+                "--init",
+                str(tmp_path / "junk.pt"),
+            ]
+        )
+        == 2
+    )
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("pointlift train: error: ") and "junk.pt" in err and "\n" not in err

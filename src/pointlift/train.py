@@ -61,7 +61,7 @@ from .data.manifest import Manifest
 from .errors import PointliftError, fail
 from .nn import metrics
 from .nn.arch import build, count_params, crop_to_stride, stride as arch_stride
-from .nn.checkpoint import resume_state, rng_state
+from .nn.checkpoint import init_weights, resume_state, rng_state
 from .nn.losses import DEFAULT_LOSS, Loss, temporal_loss
 
 VAL_METRIC = "stlpips_alex"
@@ -113,6 +113,9 @@ class TrainConfig:
     temporal: float = option(0.0, metavar="W")
     """Weight of the temporal term: W x mean over the foreground of |(out_b - out_a) - (target_b - target_a)|
     for the two frames of each track (a dataset from ``pointlift generate --pair-step 2``); 0 = off."""
+    init: str | None = option(None, metavar="MODEL.onnx|CKPT")
+    """Start from these weights: a pointlift ONNX model or a checkpoint of the same arch (e.g. the
+    shipped default, to continue it under other data); default random weights."""
     save_every: int = 200
     """Checkpoint and validate every N steps."""
     log_every: int = option(1, cli=False)
@@ -391,6 +394,9 @@ class Trainer:
 
         torch.manual_seed(cfg.seed)
         self.model = build(cfg.arch, **cfg.arch_kwargs)
+        self.init_from = None
+        if cfg.init and not resume:  # (a resumed run has its own weights; the record keeps what it began from)
+            self.init_from = init_weights(cfg.init, self.model, cfg.arch)
         self.opt = torch.optim.Adam(self.model.parameters(), lr=cfg.lr)
         self.loss_fn = Loss(cfg.loss, device)  # fails early when a weights file is missing
         self.use_amp = device.type == "cuda"
@@ -443,6 +449,7 @@ class Trainer:
                 "monitor_subjects": list(cfg.monitor_subjects),
                 "monitor_views": [self.mon_pairs.views[i].id for i in self.mon_idx] if self.mon_pairs else [],
                 "temporal": cfg.temporal,
+                "init": self.init_from if not resume else self.info.get("init"),
                 "splat": manifest.splat,
                 "input_points": manifest.input_points,
                 "image_size": [w, h],
