@@ -10,7 +10,8 @@ scripts/train_default.sh), else a small one generated once from ../shared/data/h
 .cache/bench_temporal; evaluation sets likewise (POINTLIFT_TEMPORAL_EVAL: a folder holding
 `density/` and `orbit/` datasets of people the training never sees).
 Budget: POINTLIFT_TEMPORAL_STEPS (default 200; 4 with POINTLIFT_BENCH_QUICK=1);
-weights: POINTLIFT_TEMPORAL_WEIGHTS (default 0,0.5,2).
+weights: POINTLIFT_TEMPORAL_WEIGHTS (default 0,1); density views scored: POINTLIFT_TEMPORAL_VIEWS
+(default all).
 """
 
 from __future__ import annotations
@@ -67,7 +68,7 @@ def _datasets() -> tuple[Path, Path]:
 def run() -> dict:
     data, ev = _datasets()
     steps = os.environ.get("POINTLIFT_TEMPORAL_STEPS", "4" if QUICK else "200")
-    weights = [float(w) for w in os.environ.get("POINTLIFT_TEMPORAL_WEIGHTS", "0,0.5,2").split(",")]
+    weights = [float(w) for w in os.environ.get("POINTLIFT_TEMPORAL_WEIGHTS", "0,1").split(",")]
     from pointlift.data.manifest import Manifest
 
     names = {s.name for s in Manifest.load(data).subjects}
@@ -86,8 +87,10 @@ def run() -> dict:
         scores = {}
         for kind in ("density", "orbit"):
             out = run_dir / f"eval-{kind}"
+            views = os.environ.get("POINTLIFT_TEMPORAL_VIEWS") if kind == "density" else None
             if not (out / "eval.json").exists():
-                _pl("eval", str(ev / kind), "--model", str(run_dir / "model.onnx"), "--out", str(out), "--no-progress")
+                _pl("eval", str(ev / kind), "--model", str(run_dir / "model.onnx"), "--out", str(out), "--no-progress",
+                    *(["--views", views] if views else []))  # fmt: skip
             scores[kind] = json.loads((out / "eval.json").read_text())
         dens, orbit = scores["density"], scores["orbit"]
         row = {"temporal weight": w, "steps": int(steps)}
