@@ -140,6 +140,7 @@ def main(argv=None) -> int:
         0,
         "--workers",
         1 if st.dry else min(8, os.cpu_count() or 1),
+        *script_default("VARY").split(),  # the viewer's conditions, as the CPU-trained default
         timeout=max(30, st.left() * 0.4),
     )
     subprocess.run(
@@ -177,6 +178,8 @@ def main(argv=None) -> int:
             "5e-4",
             "--val-subjects",
             ",".join(val),
+            "--temporal",
+            script_default("TEMPORAL"),
             "--save-every",
             save_every,
             "--seed",
