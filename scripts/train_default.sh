@@ -139,6 +139,8 @@ def load_eval(name: str) -> dict:
 
 
 def verdict(value: float, limit: float) -> str:
+    if value != value:  # NaN: nothing moved between the frames (e.g. a hold in the animation)
+        return "–"
     return "yes" if value <= limit else "**no**"
 
 
