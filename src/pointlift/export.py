@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import os
 import warnings
 from collections.abc import Sequence
@@ -193,7 +194,26 @@ def run_meta(run: str | os.PathLike[str]) -> dict[str, Any]:
     if (run / "eval.json").exists():
         ev = json.loads((run / "eval.json").read_text())
         meta["eval"] = ev.get("summary", ev)
+    # motion and stereo sets evaluated into RUN/eval-NAME/: their flicker and stereo figures
+    for extra in sorted(run.glob("eval-*/eval.json")):
+        summary = json.loads(extra.read_text()).get("summary", {})
+        figures = {k: summary[k] for k in ("flicker", "stereo") if summary.get(k)}
+        if figures:
+            meta["eval"].setdefault("sets", {})[extra.parent.name.removeprefix("eval-")] = figures
+    meta["eval"] = _json_safe(meta["eval"])
     return meta
+
+
+def _json_safe(value: Any) -> Any:
+    """NaN and infinities (a figure with nothing to divide by) as null: JSON.parse in the viewer
+    rejects them."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_json_safe(v) for v in value]
+    return value
 
 
 def export_run(

@@ -1,0 +1,55 @@
+"""scripts/train_default.sh end to end at a tiny size (TINY=1): varied pairs, the four evaluation
+sets, training with the temporal term and a monitored test curve, export, evaluation and the
+model card. It proves the pipeline that makes the shipped model, not the model."""
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import onnx
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def test_tiny_run_of_the_default_model_script(tmp_path, humans):
+    env = {
+        **os.environ,
+        "TINY": "1",
+        "OUT": str(tmp_path / "model"),
+        "WORK": str(tmp_path / "work"),
+        "POINTLIFT_HUMANS": str(humans),
+    }
+    proc = subprocess.run(
+        ["bash", "scripts/train_default.sh"], cwd=REPO, env=env, capture_output=True, text=True, timeout=900
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    card = (tmp_path / "model/MODEL_CARD.md").read_text()
+    for section in (
+        "## Acceptance",
+        "## Every density",
+        "## Orbit",
+        "## Walking person",
+        "## Stereo",
+        "validation predict",
+    ):
+        assert section in card, section
+    assert "| 10k points: ST-LPIPS model / input |" in card and "| flicker, orbit 0.5°/frame, 1m |" in card
+    assert (
+        "--points-range 10000,300000" in card
+        and "--temporal 0.5" in card
+        and "--init models/default/model.onnx" in card
+    )
+    assert str(humans) not in card  # the data root is written as $HUMANS
+    meta = {p.key: p.value for p in onnx.load(str(tmp_path / "model/model.onnx")).metadata_props}
+    summary = json.loads(meta["pointlift.eval"])
+    assert set(summary["density"]) == {"10k", "30k", "100k", "300k"}
+    assert set(summary["sets"]) == {"orbit", "walk", "stereo"} and "1m" in summary["sets"]["orbit"]["flicker"]
+    run = next((tmp_path / "work").glob("run_fast_*"))
+    info = json.loads((run / "run.json").read_text())
+    assert info["init"].startswith("model.onnx (fast") and info["config"]["temporal"] == 0.5
+    assert set(info["monitor_subjects"]).isdisjoint(info["train_subjects"] + info["val_subjects"])
+    for name in ("eval-orbit", "eval-walk", "eval-stereo"):
+        assert (run / name / "eval.json").exists() and (run / name / "strip.png").exists()
+    assert "temporal" in json.loads((run / "eval-orbit/eval.json").read_text())
+    assert "stereo" in json.loads((run / "eval-stereo/eval.json").read_text())
