@@ -39,7 +39,7 @@ if $PY -c 'import torch,sys; sys.exit(0 if torch.cuda.is_available() else 1)'; t
 else
   # two one-thread gloo processes of batch 4 (global batch 8) train ~25 % faster than one
   # process on two threads; validation every 1000 steps keeps its share of the time small
-  HW=cpu;  : "${SIZE:=720}" "${VIEWS:=16}" "${EVAL_VIEWS:=6}" "${STEPS:=6000}" "${BATCH:=4}" "${CROP:=128}" "${LR:=5e-4}" \
+  HW=cpu;  : "${SIZE:=720}" "${VIEWS:=16}" "${EVAL_VIEWS:=4}" "${STEPS:=6000}" "${BATCH:=4}" "${CROP:=128}" "${LR:=5e-4}" \
              "${NPROC:=$(( $(nproc) >= 2 ? 2 : 1 ))}" "${SAVE_EVERY:=1000}"
 fi
 if [ "${TINY:-0}" = 1 ]; then  # a few minutes end to end: proves the pipeline, not the model
