@@ -28,7 +28,7 @@ KEYS = {
     "pointlift.stride": "H and W must be multiples of this (int)",
     "pointlift.tile": "tile size the model was trained and evaluated at (int, px)",
     "pointlift.splat": "JSON SplatParams the training inputs were rendered with",
-    "pointlift.input_points": "JSON {'fraction': f} or {'points': n}: input density of the training data",
+    "pointlift.input_points": "JSON {'fraction': f}, {'points': n} or {'range': [lo, hi]}: input density of the training data",
     "pointlift.eval": "JSON evaluation figures (Table 3, per depth) on held-out people",
     "pointlift.training": "JSON: dataset, steps, loss, wall time, hardware",
 }

@@ -8,7 +8,8 @@
  *   ?scene=URL          load this scene JSON instead of scene.json; ?scene=none loads nothing
  *   ?gui=0              no lil-gui panel
  *   ?glb-points=N       points sampled on each skinned GLB human (default: the loaded model's
- *                       pointlift.input_points {"points": n}, else 20000)
+ *                       pointlift.input_points {"points": n}, or the geometric middle of its
+ *                       {"range": [lo, hi]}, else 20000)
  *   ?up=auto|+y|-y|+z|-z|+x|-x   the files' up axis (default: scene.json's `up`, else auto)
  *   ?units=auto|m|cm|mm the files' units (default: scene.json's `units`, else auto)
  *   ?calibrate=1        judged size calibration (src/calibrate): adjust, confirm, save SplatParams
@@ -24,6 +25,7 @@ import { Progress } from './ui/Progress';
 import { StatsOverlay } from './ui/StatsOverlay';
 import { Viewer } from './viewer/Viewer';
 import { ModelManager } from './model/ModelManager';
+import { trainedPoints } from './model/metadata';
 
 declare global {
   interface Window {
@@ -57,7 +59,7 @@ async function main() {
   const models = new ModelManager(viewer, messages);
   // GLB humans are sampled at the density the network was trained on (unless ?glb-points= says)
   models.listeners.add(() => {
-    const n = Number((models.meta?.input_points as { points?: unknown } | undefined)?.points);
+    const n = trainedPoints(models.meta?.input_points);
     if (glbPoints || !Number.isInteger(n) || n <= 0 || n === loader.glbPoints) return;
     loader.glbPoints = n;
     // a network loaded after the GLB humans: sample them again at its density

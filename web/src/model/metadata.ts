@@ -63,3 +63,11 @@ export function readMetadata(bytes: ArrayBuffer | Uint8Array): ModelMetadata {
 export function splatParamsOf(meta: ModelMetadata): SplatParams | null {
   return meta.splat ? parseSplatParams(meta.splat) : null;
 }
+
+/** Points per person the network was trained at: `{"points": n}`, or for a model trained over
+ * `{"range": [lo, hi]}` of densities their geometric middle; NaN when the metadata says neither. */
+export function trainedPoints(inputPoints: Record<string, unknown> | undefined): number {
+  const range = inputPoints?.range;
+  if (Array.isArray(range) && range.length === 2) return Math.round(Math.sqrt(Number(range[0]) * Number(range[1])));
+  return Number(inputPoints?.points);
+}
