@@ -232,3 +232,29 @@ def test_views_keep_whole_tracks(tracks, tmp_path):
     result, _ = _eval(tracks["orbit"], tracks["identity"], tmp_path / "or", "--views", "2")
     assert result["views"] == 3 and sorted(result["temporal"]) == ["1m", "all"]
     assert result["temporal"]["all"]["pairs"] == 2
+
+
+def test_baseline_scores_are_computed_once_per_dataset(tracks, tmp_path):
+    """The raw input's scores are kept in DATASET/baseline_scores.json and read back by the next
+    evaluation (whatever the model); a changed manifest starts afresh."""
+    import shutil
+
+    from pointlift.evaluate import BASELINE_CACHE
+
+    data = tmp_path / "density"
+    shutil.copytree(tracks["density"], data)
+    first, _ = _eval(data, tracks["identity"], tmp_path / "a")
+    cache = json.loads((data / BASELINE_CACHE).read_text())
+    assert len(cache["scores"]) == 2 * 4  # two metrics of four views
+    # the next evaluation reads them: a planted value comes back as the baseline
+    planted = {k: (0.5 if k.startswith("l1:") else v) for k, v in cache["scores"].items()}
+    (data / BASELINE_CACHE).write_text(json.dumps({**cache, "scores": planted}))
+    second, _ = _eval(data, tracks["invert"], tmp_path / "b")
+    assert second["table"]["baseline"]["all"]["l1"] == 0.5
+    assert second["table"]["baseline"]["all"]["ssim"] == first["table"]["baseline"]["all"]["ssim"]
+    # another manifest (another dataset in the same folder): computed again
+    manifest = json.loads((data / "manifest.json").read_text())
+    manifest["seed"] = 99
+    (data / "manifest.json").write_text(json.dumps(manifest))
+    third, _ = _eval(data, tracks["identity"], tmp_path / "c")
+    assert third["table"]["baseline"]["all"]["l1"] == pytest.approx(first["table"]["baseline"]["all"]["l1"])

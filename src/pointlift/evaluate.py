@@ -19,8 +19,11 @@ run's held-out subjects; given an ONNX file it scores every view (or
 
 from __future__ import annotations
 
+import contextlib
 import json
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -38,6 +41,8 @@ from .nn.arch import crop_to_stride
 if TYPE_CHECKING:
     from PIL import Image as PILImage
 
+BASELINE_CACHE = "baseline_scores.json"
+"""Where a dataset keeps its raw input's scores (``BaselineCache``)."""
 GRID_ROWS = 4
 GRID_TILE = 192
 STRIP_FRAMES = 6
@@ -147,6 +152,44 @@ def resolve_model(model: str | Path, dataset: str | Path) -> tuple[Path, Path | 
     return model, None, None
 
 
+def _score(fn: Callable[[torch.Tensor, torch.Tensor], torch.Tensor], x: torch.Tensor, y: torch.Tensor) -> float:
+    return float(fn(x, y)[0])
+
+
+class BaselineCache:
+    """The raw input's scores depend on the dataset alone (and the stride its views are cropped
+    to), not on the model: they are kept in ``DATASET/BASELINE_CACHE`` and reused by every later
+    evaluation there (ST-LPIPS of one 720² view costs seconds on a CPU). The file is keyed by the
+    manifest's bytes, so a changed dataset starts afresh; a folder that cannot be written keeps
+    the scores in memory only."""
+
+    def __init__(self, dataset: Path, stride: int) -> None:
+        import hashlib
+
+        self.path = dataset / BASELINE_CACHE
+        self.key = f"{hashlib.sha256((dataset / 'manifest.json').read_bytes()).hexdigest()[:16]}:s{stride}"
+        self.scores: dict[str, float] = {}
+        self.dirty = False
+        try:
+            data = json.loads(self.path.read_text())
+            if isinstance(data, dict) and data.get("key") == self.key and isinstance(data.get("scores"), dict):
+                self.scores = {k: float(v) for k, v in data["scores"].items()}
+        except (OSError, ValueError, TypeError):
+            pass
+
+    def get(self, view: str, metric: str, compute: Callable[[], float]) -> float:
+        k = f"{metric}:{view}"
+        if k not in self.scores:
+            self.scores[k] = compute()
+            self.dirty = True
+        return self.scores[k]
+
+    def save(self) -> None:
+        if self.dirty:
+            with contextlib.suppress(OSError):
+                atomic_write(self.path, json.dumps({"key": self.key, "scores": self.scores}, sort_keys=True) + "\n")
+
+
 def evaluate(
     dataset: str | Path,
     model: str | Path,
@@ -178,6 +221,7 @@ def evaluate(
     s = int(meta.get("stride", 1))
     names = list(metric_names or M.default_metrics())
     fns = {n: M.get(n) for n in names}
+    cache = BaselineCache(Path(dataset), s)
 
     scores: dict[str, dict[str, list[float]]] = {"baseline": {n: [] for n in names}, "model": {n: [] for n in names}}
     seen_depths: list[float] = []
@@ -204,7 +248,7 @@ def evaluate(
                 m = crop_to_stride(sample["mask"], s)
                 out_img = torch.from_numpy(sess.run([out_name], {in_name: x.numpy()})[0])
                 for n, fn in fns.items():
-                    scores["baseline"][n].append(float(fn(x, y)[0]))
+                    scores["baseline"][n].append(cache.get(sample["id"], n, partial(_score, fn, x, y)))
                     scores["model"][n].append(float(fn(out_img, y)[0]))
                 seen_depths.append(sample["depth"])
                 seen_points.append(pairs.views[i].points)
@@ -220,6 +264,7 @@ def evaluate(
                     bar.update()
     if bar is not None:
         bar.close()
+    cache.save()
 
     depths = np.array(seen_depths)
     groups = {"all": np.ones(len(depths), bool)}
