@@ -40,7 +40,8 @@ else
   # two one-thread gloo processes of batch 4 (global batch 8) train ~25 % faster than one
   # process on two threads; validation every 1000 steps keeps its share of the time small
   HW=cpu;  : "${SIZE:=720}" "${VIEWS:=16}" "${EVAL_VIEWS:=4}" "${STEPS:=6000}" "${BATCH:=4}" "${CROP:=128}" "${LR:=5e-4}" \
-             "${NPROC:=$(( $(nproc) >= 2 ? 2 : 1 ))}" "${SAVE_EVERY:=1000}"
+             "${NPROC:=$(( $(nproc) >= 2 ? 2 : 1 ))}" "${SAVE_EVERY:=1000}" \
+             "${EVAL_CAP:=48}"  # views scored per eval set (density: twice): ST-LPIPS of a 720² view takes seconds
 fi
 if [ "${TINY:-0}" = 1 ]; then  # a few minutes end to end: proves the pipeline, not the model
   SIZE=64 VIEWS=1 EVAL_VIEWS=1 STEPS=4 BATCH=2 CROP=32 NPROC=1 SAVE_EVERY=1
@@ -99,10 +100,10 @@ T2=$(date +%s)
 EXPORT="$PL export $RUN --out $OUT/model.onnx"
 run $EXPORT
 EVALS=(
-  "$PL eval $EV/density --model $OUT/model.onnx --out $RUN --no-progress"
+  "$PL eval $EV/density --model $OUT/model.onnx --out $RUN --no-progress ${EVAL_CAP:+--views $((EVAL_CAP * 2))}"
   "$PL eval $EV/orbit --model $OUT/model.onnx --out $RUN/eval-orbit --no-progress"
   "$PL eval $EV/walk --model $OUT/model.onnx --out $RUN/eval-walk --no-progress"
-  "$PL eval $EV/stereo --model $OUT/model.onnx --out $RUN/eval-stereo --no-progress"
+  "$PL eval $EV/stereo --model $OUT/model.onnx --out $RUN/eval-stereo --no-progress ${EVAL_CAP:+--views $EVAL_CAP}"
 )
 for e in "${EVALS[@]}"; do echo "+ $e"; $e >/dev/null; done
 run $EXPORT
