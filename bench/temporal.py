@@ -111,7 +111,7 @@ def run() -> dict:
         "rows": rows,
         "notes": [
             f"fast net, {steps} steps of batch 4 at {crop} px crops from the shipped default model, same seed, data "
-            f"{data.name}; scored by pointlift eval (onnxruntime) on {', '.join(TEST)} (or the test sets given)",
+            f"{data.name}; scored by pointlift eval (onnxruntime) on {', '.join(scores['orbit']['subjects'])}",
             "ST-LPIPS columns: model / raw input per input density (lower is better); flicker: "
             "twarp(output) / twarp(input) on an orbit of 0.5 deg per frame (below 1: steadier than the input)",
             "train time: a weight above 0 runs the net on both frames of each pair",
