@@ -192,11 +192,22 @@ def test_spacing_field_default_json_and_validation(tmp_path):
         SplatParams.load(tmp_path / "bad.json")
 
 
-def test_shipped_model_without_the_key_reads_the_default_spacing():
-    from pointlift.model_meta import read_metadata
+def test_a_model_without_the_key_reads_the_default_spacing(tmp_path):
+    """Models exported before the key existed were trained at the default spacing; the shipped
+    model carries it."""
+    import onnx
 
-    assert "spacing" not in read_metadata(REPO_MODEL)["splat"]
-    assert SplatParams.load(REPO_MODEL).spacing == DEFAULT_SPACING
+    from pointlift.model_meta import read_metadata, write_metadata
+
+    assert read_metadata(REPO_MODEL)["splat"]["spacing"] == DEFAULT_SPACING
+    model = onnx.load(str(REPO_MODEL))
+    meta = read_metadata(REPO_MODEL)
+    meta["splat"] = {k: v for k, v in meta["splat"].items() if k != "spacing"}
+    del model.metadata_props[:]
+    write_metadata(model, meta)
+    onnx.save(model, str(tmp_path / "old.onnx"))
+    assert "spacing" not in read_metadata(tmp_path / "old.onnx")["splat"]
+    assert SplatParams.load(tmp_path / "old.onnx").spacing == DEFAULT_SPACING
 
 
 def test_model_metadata_round_trips_the_spacing(tmp_path):
