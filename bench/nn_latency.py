@@ -33,15 +33,17 @@ def run() -> dict:
     import onnxruntime as ort
 
     reps = 3 if QUICK else 20
-    archs = ("paper", "fast")
+    # "fast (1/8 + 1/16)": the fast net with its coarse context branch (bench/context.py)
+    designs = {"paper": ("paper", {}), "fast": ("fast", {}), "fast (1/8 + 1/16)": ("fast", {"blocks": 1, "coarse": 3})}
+    archs = tuple(designs)
     torch.manual_seed(0)
-    nets = {a: build(a).eval() for a in archs}
+    nets = {a: build(arch, **kw).eval() for a, (arch, kw) in designs.items()}
     x = np.random.default_rng(0).random((1, 3, SIZE, SIZE), dtype=np.float32)
     xt = torch.from_numpy(x)
     sessions = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for a in archs:
-            path = Path(tmp) / f"{a}.onnx"
+        for i, a in enumerate(archs):
+            path = Path(tmp) / f"net{i}.onnx"
             export_model(nets[a], path, {"tile": SIZE, "splat": {}, "input_points": {}, "eval": {}, "training": {}})
             sessions[a] = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
     ort_ms = {a: [] for a in archs}
@@ -59,8 +61,8 @@ def run() -> dict:
     steps_s = {}
     g = torch.Generator().manual_seed(0)
     xb, yb = torch.rand(4, 3, 128, 128, generator=g), torch.rand(4, 3, 128, 128, generator=g)
-    for a in archs:
-        net = build(a).train()
+    for a, (arch, kw) in designs.items():
+        net = build(arch, **kw).train()
         opt = torch.optim.Adam(net.parameters(), 1e-3)
 
         def step():
@@ -90,7 +92,7 @@ def run() -> dict:
         )
     return {
         "name": "nn_latency",
-        "title": f"Enhancement network latency at {SIZE}×{SIZE}: paper (Table 1) vs fast",
+        "title": f"Enhancement network latency at {SIZE}×{SIZE}: paper (Table 1) vs fast (and fast with a 1/16 branch)",
         "rows": rows,
         "notes": [
             f"median of {reps} interleaved single-image runs, NCHW float32, onnxruntime {ort.__version__} "

@@ -191,7 +191,7 @@ if log and info.get("monitor_baseline"):
 
 card = f"""# pointlift default model (`model.onnx`)
 
-Architecture **{info['arch']}** ({info['params']:,} parameters, stride 8), input/output NCHW float32 RGB in [0, 1],
+Architecture **{info['arch']}** ({info['params']:,} parameters, stride {info.get('stride', 8)}), input/output NCHW float32 RGB in [0, 1],
 trained by `pointlift train` on splat/target pairs rendered by `pointlift generate` with the project's splat shader,
 under the conditions the viewer meets: any density from 10 k to 300 k points, estimated or true normals,
 depth-sensor noise, lighting on or off, and pairs of nearby frames for a temporal loss.

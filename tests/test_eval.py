@@ -246,6 +246,7 @@ def test_baseline_scores_are_computed_once_per_dataset(tracks, tmp_path):
     first, _ = _eval(data, tracks["identity"], tmp_path / "a")
     cache = json.loads((data / BASELINE_CACHE).read_text())
     assert len(cache["scores"]) == 2 * 4  # two metrics of four views
+    assert cache["key"].endswith(":64x64")  # the size scored: any stride that divides 64 reads them
     # the next evaluation reads them: a planted value comes back as the baseline
     planted = {k: (0.5 if k.startswith("l1:") else v) for k, v in cache["scores"].items()}
     (data / BASELINE_CACHE).write_text(json.dumps({**cache, "scores": planted}))

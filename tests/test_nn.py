@@ -42,13 +42,33 @@ def test_paper_is_table_1():
 
 
 def test_fast_is_small_identity_at_start():
-    net = build("fast").eval()
-    assert stride("fast") == 8
-    assert not any(isinstance(m, (torch.nn.InstanceNorm2d, torch.nn.BatchNorm2d)) for m in net.modules())
-    assert count_macs(net, 720, 720) * 8 < count_macs(build("paper"), 720, 720)
-    x = torch.rand(1, 3, 64, 64)
+    assert stride("fast") == 8 and stride("fast", blocks=1, coarse=3) == 16
+    for net in (build("fast").eval(), build("fast", blocks=1, coarse=3).eval()):  # with the 1/16 branch too
+        assert not any(isinstance(m, (torch.nn.InstanceNorm2d, torch.nn.BatchNorm2d)) for m in net.modules())
+        assert count_macs(net, 720, 720) <= 0.805e9  # the latency budget of a 720² tile (0.80 GMAC)
+        assert count_macs(net, 720, 720) * 8 < count_macs(build("paper"), 720, 720)
+        x = torch.rand(1, 3, 64, 64)
+        with torch.no_grad():
+            assert torch.allclose(net(x), x)  # untrained = identity (global residual, zero last layer)
+
+
+def test_fast_coarse_branch_starts_at_zero():
+    """The 1/16 branch adds nothing until trained, so weights of the design without it load and
+    the net computes what that design computes with them."""
+    torch.manual_seed(0)
+    with_branch = build("fast", blocks=1, coarse=3).eval()
+    without = build("fast", blocks=1).eval()
+    own = with_branch.state_dict()
+    without.load_state_dict({k: own[k] for k in without.state_dict()})
+    for k in without.state_dict():  # train a little in spirit: the shared layers away from their init
+        own[k].add_(0.01 * torch.randn_like(own[k]))
+    with_branch.load_state_dict(own)
+    without.load_state_dict({k: own[k] for k in without.state_dict()})
+    x = torch.rand(1, 3, 64, 96)
     with torch.no_grad():
-        assert torch.allclose(net(x), x)  # untrained = identity (global residual, zero last layer)
+        assert torch.allclose(with_branch(x), without(x), atol=1e-6)
+        with_branch.coarse_out.weight.normal_()  # once it has learnt something, it is used
+        assert not torch.allclose(with_branch(x), without(x), atol=1e-3)
 
 
 def test_space_depth_match_onnx_definition():
@@ -60,12 +80,14 @@ def test_space_depth_match_onnx_definition():
 
 
 @pytest.mark.parametrize("opset", [9, 17])
-def test_fast_onnx_uses_only_shader_ops(tmp_path, opset):
+@pytest.mark.parametrize("coarse", [0, 3])
+def test_fast_onnx_uses_only_shader_ops(tmp_path, opset, coarse):
     meta = {"tile": 64, "splat": {}, "input_points": {}, "eval": {}, "training": {}}
-    info = export_model(build("fast"), tmp_path / "f.onnx", meta, opset=opset)
+    info = export_model(build("fast", coarse=coarse), tmp_path / "f.onnx", meta, opset=opset)
     ops = collections.Counter(n.op_type for n in onnx.load(str(tmp_path / "f.onnx")).graph.node)
     assert set(ops) <= ALLOWED_FAST_OPS, ops
-    assert ops["SpaceToDepth"] == 2 and ops["DepthToSpace"] == 2
+    layout = 3 if coarse else 2  # by 8 and 4 (and 2 into the 1/16 branch); 2 and 4 back (and 2 out of it)
+    assert ops["SpaceToDepth"] == layout and ops["DepthToSpace"] == layout
     assert info["parity"] < 1e-4
 
 

@@ -18,6 +18,7 @@ from pointlift.cli import main as cli
 from pointlift.data.dataset import PairDataset
 from pointlift.errors import PointliftError
 from pointlift.export import load_checkpoint
+from pointlift.model_meta import read_metadata
 from pointlift.train import LR_FLOOR, TrainConfig, lr_at, train
 
 REPO = Path(__file__).resolve().parents[1]
@@ -231,7 +232,7 @@ def test_init_starts_from_an_onnx_model_or_a_checkpoint(data, tmp_path, capsys):
 
     shipped = Path(__file__).resolve().parents[1] / "models/default/model.onnx"
     net = build("fast")
-    assert "18 tensors" in init_weights(shipped, net, "fast")
+    assert init_weights(shipped, net, "fast") == "model.onnx (fast, 18 tensors)"  # all of it, nothing else
     x = torch.rand(1, 3, 64, 64)
     sess = ort.InferenceSession(str(shipped), providers=["CPUExecutionProvider"])
     want = sess.run(None, {sess.get_inputs()[0].name: x.numpy()})[0]
@@ -268,3 +269,56 @@ def test_init_starts_from_an_onnx_model_or_a_checkpoint(data, tmp_path, capsys):
     )
     err = capsys.readouterr().err.strip()
     assert err.startswith("pointlift train: error: ") and "junk.pt" in err and "\n" not in err
+
+
+def test_init_from_an_earlier_design_loads_the_shared_layers(data, tmp_path, capsys):
+    """Weights of the fast net without its 1/16 branch load into the design with it (--arch-kwargs
+    '{"blocks": 1, "coarse": 3}'): every tensor of the same name and shape, the branch starting
+    fresh, the second 1/8 block unused; a tensor of another shape is one line, and so is an unknown
+    keyword."""
+    from pointlift.nn.arch import build
+    from pointlift.nn.checkpoint import init_weights
+
+    assert (
+        cli(["train", str(data), "--out", str(tmp_path / "old"), "--steps", "1", "--crop", "32", "--no-progress"]) == 0
+    )
+    old, _ = _weights(tmp_path / "old")
+    net = build("fast", blocks=1, coarse=3)
+    assert (
+        init_weights(tmp_path / "old/last.pt", net, "fast")
+        == "last.pt (fast, 14 tensors; 16 new ones fresh; 4 of the file unused)"
+    )
+    own = net.state_dict()
+    assert [k for k in old if k in own and not torch.equal(old[k], own[k])] == []
+    assert {k.split(".")[0] for k in own if k not in old} == {"coarse_in", "coarse", "coarse_out"}
+    with pytest.raises(PointliftError, match="tensors of another shape"):
+        init_weights(tmp_path / "old/last.pt", build("fast", mid=8), "fast")
+    # a run of that design from those weights: recorded, and exported with the stride it needs
+    coarse = ["train", str(data), "--steps", "1", "--no-progress", "--arch-kwargs", '{"blocks": 1, "coarse": 3}',
+              "--init", str(tmp_path / "old/last.pt")]  # fmt: skip
+    assert cli([*coarse, "--out", str(tmp_path / "c"), "--crop", "40"]) == 2
+    assert "multiple of 16" in capsys.readouterr().err  # the 1/16 branch doubles the stride
+    assert cli([*coarse, "--out", str(tmp_path / "c"), "--crop", "32"]) == 0
+    assert "16 new ones fresh" in json.loads((tmp_path / "c/run.json").read_text())["init"]
+    assert cli(["export", str(tmp_path / "c"), "--out", str(tmp_path / "c.onnx")]) == 0
+    assert read_metadata(tmp_path / "c.onnx")["stride"] == 16
+    capsys.readouterr()
+    assert (
+        cli(
+            [
+                "train",
+                str(data),
+                "--out",
+                str(tmp_path / "x"),
+                "--steps",
+                "1",
+                "--crop",
+                "32",
+                "--arch-kwargs",
+                '{"depth": 3}',
+            ]
+        )
+        == 2
+    )
+    err = capsys.readouterr().err.strip()
+    assert "--arch-kwargs" in err and "depth" in err and "\n" not in err

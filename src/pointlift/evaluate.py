@@ -157,17 +157,19 @@ def _score(fn: Callable[[torch.Tensor, torch.Tensor], torch.Tensor], x: torch.Te
 
 
 class BaselineCache:
-    """The raw input's scores depend on the dataset alone (and the stride its views are cropped
-    to), not on the model: they are kept in ``DATASET/BASELINE_CACHE`` and reused by every later
-    evaluation there (ST-LPIPS of one 720² view costs seconds on a CPU). The file is keyed by the
-    manifest's bytes, so a changed dataset starts afresh; a folder that cannot be written keeps
-    the scores in memory only."""
+    """The raw input's scores depend on the dataset alone (and the size its views are cropped to
+    for the model's stride), not on the model: they are kept in ``DATASET/BASELINE_CACHE`` and
+    reused by every later evaluation there (ST-LPIPS of one 720² view costs seconds on a CPU).
+    The file is keyed by the manifest's bytes and the cropped size (720² views are scored whole
+    for a stride of 8 and of 16 alike), so a changed dataset starts afresh; a folder that cannot
+    be written keeps the scores in memory only."""
 
-    def __init__(self, dataset: Path, stride: int) -> None:
+    def __init__(self, dataset: Path, size: tuple[int, int]) -> None:
         import hashlib
 
         self.path = dataset / BASELINE_CACHE
-        self.key = f"{hashlib.sha256((dataset / 'manifest.json').read_bytes()).hexdigest()[:16]}:s{stride}"
+        digest = hashlib.sha256((dataset / "manifest.json").read_bytes()).hexdigest()[:16]
+        self.key = f"{digest}:{size[0]}x{size[1]}"
         self.scores: dict[str, float] = {}
         self.dirty = False
         try:
@@ -221,7 +223,8 @@ def evaluate(
     s = int(meta.get("stride", 1))
     names = list(metric_names or M.default_metrics())
     fns = {n: M.get(n) for n in names}
-    cache = BaselineCache(Path(dataset), s)
+    w, h = pairs.manifest.size
+    cache = BaselineCache(Path(dataset), (w // s * s, h // s * s))
 
     scores: dict[str, dict[str, list[float]]] = {"baseline": {n: [] for n in names}, "model": {n: [] for n in names}}
     seen_depths: list[float] = []

@@ -27,7 +27,7 @@ import torch
 from .atomic import atomic_path
 from .errors import PointliftError, fail
 from .model_meta import read_metadata, write_metadata
-from .nn.arch import build, stride as arch_stride
+from .nn.arch import build
 from .nn.checkpoint import load_checkpoint_dict
 from .splat.params import SplatParams
 
@@ -224,7 +224,7 @@ def export_run(
     run_dir = Path(run) if Path(run).is_dir() else Path(run).parent
     meta = run_meta(run_dir)
     tile = meta["tile"]
-    s = arch_stride(ckpt["arch"])
+    s = cast(int, model.stride)  # of this very network (the fast net's coarse branch doubles it)
     meta["tile"] = max(s, tile // s * s)
     meta["training"]["checkpoint_step"] = ckpt.get("step")
     return export_model(model, out, meta, opset=opset)

@@ -38,6 +38,7 @@ Design choices:
 
 from __future__ import annotations
 
+import argparse
 import csv
 import json
 import math
@@ -70,6 +71,17 @@ VAL_METRIC = "stlpips_alex"
 def _subject_list(text: str) -> list[str]:
     """``--val-subjects A,B``; ``none`` = no hold-out."""
     return [] if text.strip().lower() == "none" else [v.strip() for v in text.split(",") if v.strip()]
+
+
+def _json_object(text: str) -> dict:
+    """``--arch-kwargs '{"coarse": 0}'``."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise argparse.ArgumentTypeError(f"not JSON ({exc.msg})") from None
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError("expected a JSON object of keyword arguments")
+    return value
 
 
 @dataclass
@@ -128,8 +140,9 @@ class TrainConfig:
     """DataLoader worker processes."""
     progress: bool = True
     """Show a progress bar (``--no-progress``: none)."""
-    arch_kwargs: dict = option(default_factory=dict, cli=False)
-    """Extra keyword arguments of the architecture (widths, blocks)."""
+    arch_kwargs: dict = option(default_factory=dict, metavar="JSON", parse=_json_object)
+    """Keyword arguments of the architecture as a JSON object, e.g. ``{"blocks": 1, "coarse": 3}``: the
+    fast net with a 1/16 context branch (``pointlift.nn.arch``)."""
 
 
 LR_FLOOR = 0.05
@@ -182,18 +195,20 @@ def split_subjects(
     (validation then runs on training views, which run.json records). ``monitor`` subjects are
     neither trained on nor picked for validation."""
     names = subjects_of(folder)
+    manifest = Path(folder) / "manifest.json"
+
+    def known(flag: str, wanted: list, have: list) -> None:
+        unknown = [w for w in wanted if w not in have]
+        if unknown:
+            raise fail(manifest, f"{flag}: no subject(s) {', '.join(unknown)} (have: {', '.join(have)})")
+
     monitor = list(monitor or [])
-    unknown = [m for m in monitor if m not in names]
-    if unknown:
-        raise fail(
-            Path(folder) / "manifest.json",
-            f"--monitor-subjects: no subject(s) {', '.join(unknown)} (have: {', '.join(names)})",
-        )
+    known("--monitor-subjects", monitor, names)
     names = [n for n in names if n not in set(monitor)]
     if val_subjects is None:
         if len(names) < 2:
             raise fail(
-                Path(folder) / "manifest.json",
+                manifest,
                 "needs at least 2 subjects to hold one out for validation (or pass --val-subjects none)",
             )
         n_val = max(1, round(0.15 * len(names)))
@@ -204,18 +219,13 @@ def split_subjects(
         both = [v for v in val if v in set(monitor)]
         if both:
             raise fail(
-                Path(folder) / "manifest.json",
+                manifest,
                 f"--val-subjects and --monitor-subjects overlap ({', '.join(both)}): monitor people must stay unseen",
             )
-        unknown = [v for v in val if v not in names]
-        if unknown:
-            raise fail(
-                Path(folder) / "manifest.json",
-                f"--val-subjects: no subject(s) {', '.join(unknown)} (have: {', '.join(names)})",
-            )
+        known("--val-subjects", val, names)
     train = [n for n in names if n not in set(val)]
     if not train:
-        raise fail(Path(folder) / "manifest.json", "no subjects left for training after the hold-out")
+        raise fail(manifest, "no subjects left for training after the hold-out")
     return train, val
 
 
@@ -365,7 +375,10 @@ class Trainer:
     # --- set-up -----------------------------------------------------------------------
     def setup(self, resume: bool) -> None:
         cfg, device = self.cfg, self.device
-        self.s = s = arch_stride(cfg.arch)
+        try:
+            self.s = s = arch_stride(cfg.arch, **cfg.arch_kwargs)
+        except TypeError as exc:  # an unknown keyword of the architecture
+            raise PointliftError(f"--arch-kwargs: {cfg.arch}: {exc}") from None
         if cfg.crop % s:
             raise PointliftError(f"--crop {cfg.crop} must be a multiple of {s} (the stride of {cfg.arch})")
         manifest = Manifest.load(cfg.dataset)
@@ -454,6 +467,7 @@ class Trainer:
                 "input_points": manifest.input_points,
                 "image_size": [w, h],
                 "tile": min(w, h) // self.s * self.s,
+                "stride": self.s,
                 "params": count_params(self.model),
                 "hardware": hardware(self.device),
                 "torch": torch.__version__,

@@ -21,6 +21,13 @@ are multiples of ``STRIDES[arch]``:
   so an untrained net is exactly the identity. No normalisation layers; the
   ONNX graph uses only Conv, Relu, Add, Concat, SpaceToDepth, DepthToSpace and
   Clip, all of which a WebGL2 shader engine runs.
+  Optional coarse branch (``coarse=N``, e.g. ``blocks=1, coarse=3``: 0.78
+  GMAC, ~124 k parameters, stride 16): space-to-depth by 2 of the 1/8 map, N
+  residual blocks at 1/16, a 1x1 conv + depth-to-space back, added to the 1/8
+  map. At 10 k points a splat at 1 m is tens of pixels wide, about the reach
+  of the 1/8 convolutions, and at 1/16 a 3x3 conv costs a quarter. Its last
+  conv starts at zero, so weights of the design without it load into the
+  shared layers and the net starts as that one (``bench/context.py``).
 
 Space-to-depth / depth-to-space here follow the ONNX definitions
 (``SpaceToDepth`` and ``DepthToSpace`` in DCR mode, channel index =
@@ -38,6 +45,7 @@ from torch import nn
 
 ARCHS = ("paper", "fast")
 STRIDES = {"paper": 4, "fast": 8}
+"""Input sides must be multiples of these (of twice the fast one with the coarse branch: ``stride``)."""
 
 
 # --- ONNX-ordered space-to-depth / depth-to-space ---------------------------
@@ -207,24 +215,48 @@ def icnr_(weight: torch.Tensor, block: int, scale: float = 1.0) -> None:
         weight.copy_(base.repeat(block * block, 1, 1, 1) * scale)
 
 
+def _res_blocks(width: int, n: int) -> nn.ModuleList:
+    """``n`` residual blocks of two 3x3 convs; each second conv starts small (identity-like)."""
+    blocks = nn.ModuleList(
+        nn.ModuleList([nn.Conv2d(width, width, 3, padding=1), nn.Conv2d(width, width, 3, padding=1)]) for _ in range(n)
+    )
+    for pair in blocks:
+        _, b = cast(nn.ModuleList, pair)  # each block is a ModuleList of two convs (see above)
+        assert isinstance(b, nn.Conv2d)
+        b.weight.data.mul_(0.1)
+    return blocks
+
+
+def _run_blocks(blocks: nn.ModuleList, h: torch.Tensor) -> torch.Tensor:
+    for pair in blocks:
+        a, b = cast(nn.ModuleList, pair)  # each block is a ModuleList of two convs
+        h = F.relu(h + b(F.relu(a(h))))
+    return h
+
+
 class FastNet(nn.Module):
-    """Latency-first enhancer: context at 1/8 resolution, a per-cell MLP at 1/4
+    """Latency-first enhancer: context at 1/8 (and 1/16) resolution, a per-cell MLP at 1/4
     resolution over the 4x4 cell's own pixels, global residual on the input.
     Nothing runs at full resolution but the two layout ops and the clip."""
 
     arch = "fast"
     stride = STRIDES["fast"]
 
-    def __init__(self, width: int = 32, blocks: int = 2, mid: int = 16, hidden: int = 64):
+    def __init__(self, width: int = 32, blocks: int = 2, mid: int = 16, hidden: int = 64, coarse: int = 0):
         super().__init__()
+        self.stride = STRIDES["fast"] * (2 if coarse else 1)  # the 1/16 map must tile the input
         self.down8 = SpaceToDepth(8)
         self.down4 = SpaceToDepth(4)
         self.embed = nn.Conv2d(3 * 64, width, 1)  # 8x8 patch embedding
         self.head = nn.Conv2d(width, width, 3, padding=1)
-        self.blocks = nn.ModuleList(
-            nn.ModuleList([nn.Conv2d(width, width, 3, padding=1), nn.Conv2d(width, width, 3, padding=1)])
-            for _ in range(blocks)
-        )
+        self.blocks = _res_blocks(width, blocks)
+        if coarse:  # 1/16: space-to-depth 2 -> 1x1 -> residual blocks -> 1x1 -> depth-to-space 2
+            self.down2 = SpaceToDepth(2)
+            self.coarse_in = nn.Conv2d(width * 4, width, 1)
+            self.coarse = _res_blocks(width, coarse)
+            self.coarse_out = nn.Conv2d(width, width * 4, 1)
+            self.up_coarse = DepthToSpace(2)
+            nn.init.zeros_(self.coarse_out.weight)  # zero start: the branch adds nothing yet
         self.up2 = nn.Conv2d(width, mid * 4, 3, padding=1)  # -> depth-to-space 2 -> mid @ 1/4
         self.shuffle2 = DepthToSpace(2)
         # per 4x4 cell: context + the cell's 48 input values -> hidden -> a delta for its 48 values
@@ -233,20 +265,17 @@ class FastNet(nn.Module):
         self.shuffle4 = DepthToSpace(4)
         icnr_(self.up2.weight, 2)
         nn.init.zeros_(self.out.weight)  # zero start: output == input
-        for conv in (self.up2, self.out):
-            assert conv.bias is not None  # made with bias=True
-            nn.init.zeros_(conv.bias)
-        for pair in self.blocks:  # residual branches start small (stable, identity-like)
-            _, b = cast(nn.ModuleList, pair)  # each block is a ModuleList of two convs (see above)
-            assert isinstance(b, nn.Conv2d)
-            b.weight.data.mul_(0.1)
+        for conv in (self.up2, self.out, getattr(self, "coarse_out", None)):
+            if conv is not None:
+                assert conv.bias is not None  # made with bias=True
+                nn.init.zeros_(conv.bias)
 
     def forward(self, x):
         h = F.relu(self.embed(self.down8(x)))
-        h = F.relu(self.head(h))
-        for pair in self.blocks:
-            a, b = cast(nn.ModuleList, pair)  # each block is a ModuleList of two convs
-            h = F.relu(h + b(F.relu(a(h))))
+        h = _run_blocks(self.blocks, F.relu(self.head(h)))
+        if hasattr(self, "coarse"):
+            c = _run_blocks(self.coarse, F.relu(self.coarse_in(self.down2(h))))
+            h = F.relu(h + self.up_coarse(self.coarse_out(c)))
         h = F.relu(self.shuffle2(self.up2(h)))
         x4 = self.down4(x)
         h = F.relu(self.mix(torch.cat([h, x4], dim=1)))
@@ -264,11 +293,9 @@ def build(arch: str, **kwargs: Any) -> nn.Module:
     raise ValueError(f"unknown architecture {arch!r} (expected one of {ARCHS})")
 
 
-def stride(arch: str) -> int:
-    """H and W of an input must be multiples of this."""
-    if arch not in STRIDES:
-        raise ValueError(f"unknown architecture {arch!r} (expected one of {ARCHS})")
-    return STRIDES[arch]
+def stride(arch: str, **kwargs: Any) -> int:
+    """H and W of an input of ``build(arch, **kwargs)`` must be multiples of this."""
+    return cast(int, build(arch, **kwargs).stride)  # a plain int; nn.Module types attributes as tensors
 
 
 def crop_to_stride(t: torch.Tensor, s: int) -> torch.Tensor:

@@ -141,7 +141,8 @@ def set_numpy_rng_state(state: dict | tuple) -> None:
 def init_weights(path: str | os.PathLike, model: torch.nn.Module, arch: str) -> str:
     """Load starting weights into ``model`` (architecture ``arch``) from a pointlift ONNX model
     (its initialisers carry the parameter names) or a training checkpoint; returns what was
-    loaded, for the run's record. Another architecture or missing tensors -> one line."""
+    loaded, for the run's record. Tensors of the same name load; the model's others keep their
+    initialisation. Another architecture, a tensor of another shape or none in common -> one line."""
     path = Path(path)
     if path.suffix == ".onnx":
         from onnx import numpy_helper
@@ -154,15 +155,24 @@ def init_weights(path: str | os.PathLike, model: torch.nn.Module, arch: str) -> 
         import onnx
 
         graph = onnx.load(str(path)).graph
-        state = {i.name: torch.from_numpy(numpy_helper.to_array(i).copy()) for i in graph.initializer}
+        state = {  # the parameters; the exporter's own constants are named /...
+            i.name: torch.from_numpy(numpy_helper.to_array(i).copy())
+            for i in graph.initializer
+            if not i.name.startswith("/")
+        }
     else:
         ckpt = load_checkpoint_dict(path)
         if ckpt["arch"] != arch:
             raise fail(path, f"is a {ckpt['arch']!r} checkpoint, this run trains {arch!r}")
         state = ckpt["model"]
     own = model.state_dict()
-    missing = [k for k in own if k not in state or tuple(state[k].shape) != tuple(own[k].shape)]
-    if missing:
-        raise fail(path, f"does not fit the {arch} network ({len(missing)} tensors missing or of another shape)")
-    model.load_state_dict({k: state[k] for k in own})
-    return f"{path.name} ({arch}, {len(own)} tensors)"
+    shared = [k for k in own if k in state]
+    other = [k for k in shared if tuple(state[k].shape) != tuple(own[k].shape)]
+    if other or not shared:
+        what = f"{len(other)} tensors of another shape" if other else "no tensor in common"
+        raise fail(path, f"does not fit the {arch} network ({what})")
+    # a model of an earlier design of the same arch: its layers load, the new ones keep their
+    # initialisation (zero-started branches, so the net starts as the loaded one)
+    model.load_state_dict({**own, **{k: state[k] for k in shared}})
+    notes = [f"{len(own) - len(shared)} new ones fresh", f"{len(state) - len(shared)} of the file unused"]
+    return f"{path.name} ({'; '.join([f'{arch}, {len(shared)} tensors'] + [n for n in notes if n[0] != '0'])})"

@@ -54,6 +54,7 @@ const CASES = [
   'fast_visible',
   'paper',
   'fast_opset9',
+  'fast_coarse',
   'paper_opset9',
   'ops_conv',
   'ops_resize',
@@ -82,7 +83,7 @@ describe('gl engine with conv weights in uniform blocks', () => {
 });
 
 describe('ort-wasm engine matches onnxruntime', () => {
-  for (const name of ['fast', 'paper']) {
+  for (const name of ['fast', 'fast_coarse', 'paper']) {
     it(name, async () => {
       const r = await run(name, 'ort-wasm');
       console.log(`ort-wasm ${name}: max abs diff ${r.maxDiff.toExponential(2)}`);
