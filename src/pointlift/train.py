@@ -50,7 +50,7 @@ import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import IO, Literal
+from typing import IO, Literal, cast
 
 import numpy as np
 import torch
@@ -61,7 +61,7 @@ from .config_cli import option
 from .data.manifest import Manifest
 from .errors import PointliftError, fail
 from .nn import metrics
-from .nn.arch import build, count_params, crop_to_stride, stride as arch_stride
+from .nn.arch import build, count_params, crop_to_stride
 from .nn.checkpoint import init_weights, resume_state, rng_state
 from .nn.losses import DEFAULT_LOSS, Loss, temporal_loss
 
@@ -375,10 +375,12 @@ class Trainer:
     # --- set-up -----------------------------------------------------------------------
     def setup(self, resume: bool) -> None:
         cfg, device = self.cfg, self.device
+        torch.manual_seed(cfg.seed)
         try:
-            self.s = s = arch_stride(cfg.arch, **cfg.arch_kwargs)
+            self.model = build(cfg.arch, **cfg.arch_kwargs)
         except TypeError as exc:  # an unknown keyword of the architecture
             raise PointliftError(f"--arch-kwargs: {cfg.arch}: {exc}") from None
+        self.s = s = cast(int, self.model.stride)  # nn.Module types attributes as tensors
         if cfg.crop % s:
             raise PointliftError(f"--crop {cfg.crop} must be a multiple of {s} (the stride of {cfg.arch})")
         manifest = Manifest.load(cfg.dataset)
@@ -405,8 +407,6 @@ class Trainer:
             cfg.steps if cfg.steps is not None else math.ceil((cfg.epochs or 0.0) * len(self.pairs) / self.per_step)
         )
 
-        torch.manual_seed(cfg.seed)
-        self.model = build(cfg.arch, **cfg.arch_kwargs)
         self.init_from = None
         if cfg.init and not resume:  # (a resumed run has its own weights; the record keeps what it began from)
             self.init_from = init_weights(cfg.init, self.model, cfg.arch)

@@ -244,7 +244,7 @@ class FastNet(nn.Module):
 
     def __init__(self, width: int = 32, blocks: int = 2, mid: int = 16, hidden: int = 64, coarse: int = 0):
         super().__init__()
-        self.stride = STRIDES["fast"] * (2 if coarse else 1)  # the 1/16 map must tile the input
+        self.stride = stride("fast", coarse=coarse)
         self.down8 = SpaceToDepth(8)
         self.down4 = SpaceToDepth(4)
         self.embed = nn.Conv2d(3 * 64, width, 1)  # 8x8 patch embedding
@@ -257,6 +257,7 @@ class FastNet(nn.Module):
             self.coarse_out = nn.Conv2d(width, width * 4, 1)
             self.up_coarse = DepthToSpace(2)
             nn.init.zeros_(self.coarse_out.weight)  # zero start: the branch adds nothing yet
+            nn.init.zeros_(cast(torch.Tensor, self.coarse_out.bias))  # made with bias=True
         self.up2 = nn.Conv2d(width, mid * 4, 3, padding=1)  # -> depth-to-space 2 -> mid @ 1/4
         self.shuffle2 = DepthToSpace(2)
         # per 4x4 cell: context + the cell's 48 input values -> hidden -> a delta for its 48 values
@@ -265,10 +266,9 @@ class FastNet(nn.Module):
         self.shuffle4 = DepthToSpace(4)
         icnr_(self.up2.weight, 2)
         nn.init.zeros_(self.out.weight)  # zero start: output == input
-        for conv in (self.up2, self.out, getattr(self, "coarse_out", None)):
-            if conv is not None:
-                assert conv.bias is not None  # made with bias=True
-                nn.init.zeros_(conv.bias)
+        for conv in (self.up2, self.out):
+            assert conv.bias is not None  # made with bias=True
+            nn.init.zeros_(conv.bias)
 
     def forward(self, x):
         h = F.relu(self.embed(self.down8(x)))
@@ -295,7 +295,9 @@ def build(arch: str, **kwargs: Any) -> nn.Module:
 
 def stride(arch: str, **kwargs: Any) -> int:
     """H and W of an input of ``build(arch, **kwargs)`` must be multiples of this."""
-    return cast(int, build(arch, **kwargs).stride)  # a plain int; nn.Module types attributes as tensors
+    if arch not in STRIDES:
+        raise ValueError(f"unknown architecture {arch!r} (expected one of {ARCHS})")
+    return STRIDES[arch] * (2 if arch == "fast" and kwargs.get("coarse") else 1)  # the 1/16 map tiles it too
 
 
 def crop_to_stride(t: torch.Tensor, s: int) -> torch.Tensor:

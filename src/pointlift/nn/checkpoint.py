@@ -174,5 +174,6 @@ def init_weights(path: str | os.PathLike, model: torch.nn.Module, arch: str) -> 
     # a model of an earlier design of the same arch: its layers load, the new ones keep their
     # initialisation (zero-started branches, so the net starts as the loaded one)
     model.load_state_dict({**own, **{k: state[k] for k in shared}})
-    notes = [f"{len(own) - len(shared)} new ones fresh", f"{len(state) - len(shared)} of the file unused"]
-    return f"{path.name} ({'; '.join([f'{arch}, {len(shared)} tensors'] + [n for n in notes if n[0] != '0'])})"
+    fresh, unused = len(own) - len(shared), len(state) - len(shared)
+    parts = [f"{arch}, {len(shared)} tensors"] + [f"{fresh} new ones fresh"] * bool(fresh)
+    return f"{path.name} ({'; '.join(parts + [f'{unused} of the file unused'] * bool(unused))})"
