@@ -1,4 +1,4 @@
-"""Shared by the training ablations (`temporal.py`, `context.py`): train the fast net once per
+"""Shared by the training ablations (`temporal.py`, `context.py`, `code.py`): train the fast net once per
 variant for the same budget from the same start on the same pairs, seed and crops, then score
 each model with `pointlift eval` on people the training never sees. Variants differ only in the
 `pointlift train` flags they add.
@@ -103,3 +103,26 @@ def train_and_score(prefix: str, work: Path, variants: list[tuple[str, list[str]
         r[f"train time ×{first['variant']}"] = round(r["train s"] / first["train s"], 2)
     context = {"steps": steps, "data": data.name, "subjects": ", ".join(scores["orbit"]["subjects"])}
     return rows, context
+
+
+def train_designs(prefix: str, work: Path, designs: dict[str, tuple[str, dict]]) -> tuple[list[dict], dict]:
+    """The fast net's design ablations (``context.py``, ``code.py``): each design ``label ->
+    (run name, FastNet keywords)`` trained by ``train_and_score`` with the same flags (batch 8,
+    lr 5e-4, temporal weight 0.5, from the shipped default model); rows gain the design's GMAC at
+    720² and parameters. ``{prefix}_STEPS`` (default 900), ``{prefix}_VAL`` / ``{prefix}_MONITOR``."""
+    from pointlift.nn.arch import build, count_macs, count_params
+
+    steps = os.environ.get(f"{prefix}_STEPS", "4" if QUICK else "900")
+    base = ["--batch", "8", "--lr", "5e-4", "--temporal", "0.5", "--init", str(REPO / "models/default/model.onnx"),
+            "--save-every", str(max(1, int(steps) // 2))]  # fmt: skip
+    for flag, env in (("--val-subjects", "VAL"), ("--monitor-subjects", "MONITOR")):
+        if os.environ.get(f"{prefix}_{env}"):
+            base += [flag, os.environ[f"{prefix}_{env}"]]
+    variants = [(name, ["--arch-kwargs", json.dumps(kw)]) for name, kw in designs.values()]
+    rows, ctx = train_and_score(prefix, work, variants, steps, base)
+    for row, (label, (_, kw)) in zip(rows, designs.items()):
+        net = build("fast", **kw)
+        row["variant"] = label
+        row["GMAC 720²"] = round(count_macs(net) / 1e9, 3)
+        row["params"] = count_params(net)
+    return rows, ctx

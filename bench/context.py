@@ -19,36 +19,17 @@ the bench's own split).
 
 from __future__ import annotations
 
-import os
 
-from _variants import QUICK, REPO, train_and_score
+from _variants import REPO, train_designs
 
-DESIGNS = {
-    "1/8 only": {"blocks": 2, "coarse": 0},  # the default design
-    "1/8 + 1/16": {"blocks": 1, "coarse": 3},
+DESIGNS = {  # label -> (run name, FastNet keywords)
+    "1/8 only": ("18only", {"blocks": 2, "coarse": 0}),  # the default design
+    "1/8 + 1/16": ("18+116", {"blocks": 1, "coarse": 3}),
 }
 
 
 def run() -> dict:
-    import json
-
-    from pointlift.nn.arch import build, count_macs, count_params
-
-    steps = os.environ.get("POINTLIFT_CONTEXT_STEPS", "4" if QUICK else "900")
-    base = ["--batch", "8", "--lr", "5e-4", "--temporal", "0.5", "--init", str(REPO / "models/default/model.onnx"),
-            "--save-every", str(max(1, int(steps) // 2))]  # fmt: skip
-    for flag, env in (("--val-subjects", "VAL"), ("--monitor-subjects", "MONITOR")):
-        if os.environ.get(f"POINTLIFT_CONTEXT_{env}"):
-            base += [flag, os.environ[f"POINTLIFT_CONTEXT_{env}"]]
-    variants = [
-        (label.replace("/", "").replace(" ", ""), ["--arch-kwargs", json.dumps(kw)]) for label, kw in DESIGNS.items()
-    ]
-    rows, ctx = train_and_score("POINTLIFT_CONTEXT", REPO / ".cache/bench_context", variants, steps, base)
-    for row, (label, kw) in zip(rows, DESIGNS.items()):
-        net = build("fast", **kw)
-        row["variant"] = label
-        row["GMAC 720²"] = round(count_macs(net) / 1e9, 3)
-        row["params"] = count_params(net)
+    rows, ctx = train_designs("POINTLIFT_CONTEXT", REPO / ".cache/bench_context", DESIGNS)
     return {
         "name": "context",
         "title": "Context ablation: the fast net with and without its 1/16 branch, ST-LPIPS and 1-SSIM per density",

@@ -13,7 +13,7 @@ import numpy as np
 import torch
 
 from pointlift.export import export_model
-from pointlift.nn.arch import build, count_macs, count_params
+from pointlift.nn.arch import build, count_macs, count_params, in_channels, rgb_of
 from pointlift.nn.losses import Loss
 
 SIZE = 720
@@ -33,13 +33,20 @@ def run() -> dict:
     import onnxruntime as ort
 
     reps = 3 if QUICK else 20
-    # "fast (1/8 + 1/16)": the fast net with its coarse context branch (bench/context.py)
-    designs = {"paper": ("paper", {}), "fast": ("fast", {}), "fast (1/8 + 1/16)": ("fast", {"blocks": 1, "coarse": 3})}
+    # "fast (1/8 + 1/16)": the fast net with its coarse context branch (bench/context.py);
+    # "fast + code": with the splat code as a fourth input channel (bench/code.py)
+    designs = {
+        "paper": ("paper", {}),
+        "fast": ("fast", {}),
+        "fast (1/8 + 1/16)": ("fast", {"blocks": 1, "coarse": 3}),
+        "fast + code": ("fast", {"in_ch": 4, "hidden": 44}),
+    }
     archs = tuple(designs)
     torch.manual_seed(0)
     nets = {a: build(arch, **kw).eval() for a, (arch, kw) in designs.items()}
-    x = np.random.default_rng(0).random((1, 3, SIZE, SIZE), dtype=np.float32)
-    xt = torch.from_numpy(x)
+    x4 = np.random.default_rng(0).random((1, 4, SIZE, SIZE), dtype=np.float32)
+    xs = {a: x4[:, : in_channels(nets[a])] for a in archs}  # each net's own input channels
+    xts = {a: torch.from_numpy(np.ascontiguousarray(xs[a])) for a in archs}
     sessions = {}
     with tempfile.TemporaryDirectory() as tmp:
         for i, a in enumerate(archs):
@@ -49,24 +56,25 @@ def run() -> dict:
     ort_ms = {a: [] for a in archs}
     torch_ms = {a: [] for a in archs}
     for a in archs:  # warm-up
-        sessions[a].run(None, {"input": x})
+        sessions[a].run(None, {"input": xs[a]})
     with torch.no_grad():
         for _ in range(reps):  # interleaved: both see the same machine load
             for a in archs:
-                ort_ms[a] += _time(lambda: sessions[a].run(None, {"input": x}), 1)
-                torch_ms[a] += _time(lambda: nets[a](xt), 1)
+                ort_ms[a] += _time(lambda: sessions[a].run(None, {"input": xs[a]}), 1)
+                torch_ms[a] += _time(lambda: nets[a](xts[a]), 1)
 
     # training steps per second (CPU, batch 4 of 128^2 crops, default loss)
     loss_fn = Loss("stlpips_alex+l1")
     steps_s = {}
     g = torch.Generator().manual_seed(0)
-    xb, yb = torch.rand(4, 3, 128, 128, generator=g), torch.rand(4, 3, 128, 128, generator=g)
+    xb, yb = torch.rand(4, 4, 128, 128, generator=g), torch.rand(4, 3, 128, 128, generator=g)
     for a, (arch, kw) in designs.items():
         net = build(arch, **kw).train()
         opt = torch.optim.Adam(net.parameters(), 1e-3)
+        xa = xb[:, : in_channels(net)]
 
         def step():
-            loss, _ = loss_fn(net(xb), yb)
+            loss, _ = loss_fn(rgb_of(net(xa)), yb)
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -92,7 +100,7 @@ def run() -> dict:
         )
     return {
         "name": "nn_latency",
-        "title": f"Enhancement network latency at {SIZE}×{SIZE}: paper (Table 1) vs fast (and fast with a 1/16 branch)",
+        "title": f"Enhancement network latency at {SIZE}×{SIZE}: paper (Table 1) vs fast (and two variants of fast)",
         "rows": rows,
         "notes": [
             f"median of {reps} interleaved single-image runs, NCHW float32, onnxruntime {ort.__version__} "

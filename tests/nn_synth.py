@@ -39,13 +39,15 @@ def _blobs(rng, size, scale):
 
 def _dots(rng, target, mask, depth):
     _h, _w = mask.shape
-    out = np.ones_like(target)
+    out = np.ones((*target.shape[:2], 4), np.float32)
+    out[..., 3] = 0
     dot = max(1, int(round(3 / depth)))
     n = int(mask.sum() * 0.25 / (dot * dot))
     ys, xs = np.nonzero(mask)
     pick = rng.integers(0, len(ys), size=max(n, 1))
     for y, x in zip(ys[pick], xs[pick]):
-        out[y : y + dot, x : x + dot] = target[y, x]
+        out[y : y + dot, x : x + dot, :3] = target[y, x]
+        out[y : y + dot, x : x + dot, 3] = 0.8  # a splat code: covered (1 at the point, 0.6 at its edge)
     return out
 
 
@@ -61,11 +63,13 @@ def make_dataset(
     seed=0,
     cast: bool = False,
     pairs: bool = False,
+    code: bool = False,
 ) -> Path:
     """Write the dataset to ``folder`` and return it. ``cast``: the input is the target
     under a grey colour cast instead of dots (a trivially learnable task). ``pairs``: every
     view is a two-frame track (like ``generate --pair-step``): frame 1 (id ``..._b``) is frame 0
-    with input, target and mask all shifted 2 px to the right (a small, consistent motion)."""
+    with input, target and mask all shifted 2 px to the right (a small, consistent motion).
+    ``code``: inputs keep an alpha channel, a splat code (0 off the dots), as generated inputs do."""
     folder = Path(folder)
     for sub in ("input", "target", "mask"):
         (folder / sub).mkdir(parents=True, exist_ok=True)
@@ -79,7 +83,8 @@ def make_dataset(
         for depth in DEPTHS:
             for j in range(views_per_depth):
                 target, mask = _blobs(rng, size, scale=min(1.0, 1.5 / depth))
-                inp = 0.6 * target + 0.2 if cast else _dots(rng, target, mask, depth)
+                inp = np.dstack([0.6 * target + 0.2, np.ones_like(mask)]) if cast else _dots(rng, target, mask, depth)
+                inp = inp if code else inp[..., :3]
                 frames = [("", 0)] + ([("_b", 2)] if pairs else [])
                 for frame, (suffix, shift) in enumerate(frames):
                     vid = f"{name}_{int(depth)}m_{j}{suffix}"

@@ -100,15 +100,16 @@ def test_eval_errors(setup, tmp_path, capsys):
     assert "unknown lpipz" in capsys.readouterr().err
 
 
-def _model(path, node):
+def _model(path, node, channels=3):
     """A one-node pointlift model ("input" -> "output") carrying the required metadata."""
-    x = helper.make_tensor_value_info("input", TensorProto.FLOAT, [1, 3, None, None])
-    y = helper.make_tensor_value_info("output", TensorProto.FLOAT, [1, 3, None, None])
+    x = helper.make_tensor_value_info("input", TensorProto.FLOAT, [1, channels, None, None])
+    y = helper.make_tensor_value_info("output", TensorProto.FLOAT, [1, channels, None, None])
     graph = helper.make_graph(
         [node], "m", [x], [y], initializer=[helper.make_tensor("one", TensorProto.FLOAT, [], [1.0])]
     )
     model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)])
-    write_metadata(model, {"arch": "fast", "input_name": "input", "output_name": "output", "stride": 4})
+    meta = {"arch": "fast", "input_name": "input", "output_name": "output", "stride": 4, "input_channels": channels}
+    write_metadata(model, meta)
     onnx.save(model, str(path))
     return path
 
@@ -131,6 +132,7 @@ def tracks(humans, tmp_path_factory):
         out[name] = root / name
     out["identity"] = _model(root / "identity.onnx", helper.make_node("Identity", ["input"], ["output"]))
     out["invert"] = _model(root / "invert.onnx", helper.make_node("Sub", ["one", "input"], ["output"]))
+    out["identity4"] = _model(root / "identity4.onnx", helper.make_node("Identity", ["input"], ["output"]), 4)
     return out
 
 
@@ -199,6 +201,22 @@ def test_identity_model_flicker_is_one(tracks, tmp_path):
     assert "## Temporal (flicker)" in md and "## Density" not in md and "## Stereo" not in md
     strip = Image.open(tmp_path / "ev" / "strip.png")
     assert strip.width > 3 * 64 and strip.height > 3 * 64  # 3 frames x (input, output, target)
+
+
+def test_four_channel_model_reads_the_splat_code_and_is_scored_on_rgb(tracks, tmp_path, capsys):
+    """A 4-channel model gets RGB + the splat code (the inputs' alpha) and is scored on its first
+    three output channels; inputs without the code are refused in one line."""
+    result, _ = _eval(tracks["orbit"], tracks["identity4"], tmp_path / "ev")
+    for g in result["temporal"].values():
+        assert g["input"] > 0 and g["output"] == g["input"] and g["flicker"] == 1.0
+    assert result["table"]["ratio"]["all"]["l1"] == 1.0
+    data = tmp_path / "rgb"
+    shutil.copytree(tracks["orbit"], data)
+    view = Manifest.load(data).views[0]
+    Image.open(data / view.input).convert("RGB").save(data / view.input)  # a dataset of an earlier version
+    assert cli(["eval", str(data), "--model", str(tracks["identity4"]), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and view.input in err and "no alpha" in err, err
 
 
 def test_model_that_outputs_the_target_has_no_flicker(tracks, tmp_path):

@@ -13,7 +13,7 @@ from pointlift.cli import main
 from pointlift.data.generate import GenerateConfig, generate, merge_shards
 from pointlift.data.manifest import Manifest
 from pointlift.errors import PointliftError
-from pointlift.splat.params import SplatParams
+from pointlift.splat.params import CODE_EDGE, SplatParams
 
 SMALL = {"views_per_depth": 2, "depths": (1.0, 3.0), "size": 64}
 
@@ -177,7 +177,9 @@ def coverage_agrees(folder: Path, view) -> tuple[float, float]:
     """(target coverage, share of input splat pixels that fall on or next to the target)."""
     mask = np.asarray(Image.open(folder / view.mask)) > 0
     inp = np.asarray(Image.open(folder / view.input)).astype(int)
-    drawn = np.abs(inp - 255).sum(2) > 30  # not the white background
+    assert inp.shape[2] == 4  # RGB + the splat code: 0 off the splats, >= CODE_EDGE on them
+    drawn = inp[..., 3] > 0
+    assert (inp[..., 3][drawn] >= round(255 * CODE_EDGE) - 1).all() and (inp[..., :3][~drawn] == 255).all()
     near = mask.copy()
     for dy in (-1, 0, 1):
         for dx in (-1, 0, 1):

@@ -9,7 +9,8 @@ import torch
 from pointlift.errors import PointliftError
 from pointlift.export import export_model
 from pointlift.nn import losses, metrics
-from pointlift.nn.arch import build, count_macs, count_params, depth_to_space, space_to_depth, stride
+from pointlift.model_meta import LAYOUTS, read_metadata, validate_model
+from pointlift.nn.arch import build, count_macs, count_params, depth_to_space, rgb_of, space_to_depth, stride
 
 # the README lists the same ops (the fast net in the browser engine: one shader pass each)
 ALLOWED_FAST_OPS = {"Conv", "Relu", "Clip", "Add", "Concat", "DepthToSpace", "SpaceToDepth"}
@@ -69,6 +70,60 @@ def test_fast_coarse_branch_starts_at_zero():
         assert torch.allclose(with_branch(x), without(x), atol=1e-6)
         with_branch.coarse_out.weight.normal_()  # once it has learnt something, it is used
         assert not torch.allclose(with_branch(x), without(x), atol=1e-3)
+
+
+def test_fast_with_the_splat_code_starts_as_the_rgb_model_it_adopts(tmp_path):
+    """FastNet(in_ch=4) takes RGB + the splat code and outputs 4 channels (the image, then the code
+    passed through); ``adopt`` fits an RGB model's tensors so that, at the same MLP width, it
+    computes exactly that model's image whatever the code; a narrower MLP keeps the strongest
+    units. The code design stays within the 720² budget."""
+    torch.manual_seed(0)
+    rgb = build("fast").eval()
+    for p in rgb.parameters():  # trained in spirit: every layer away from its init
+        p.data.add_(0.02 * torch.randn_like(p))
+    x, code = torch.rand(1, 3, 64, 96), torch.rand(1, 1, 64, 96)
+    same = build("fast", in_ch=4).eval()
+    state, fitted = same.adopt(rgb.state_dict())
+    same.load_state_dict(state)
+    narrow = build("fast", in_ch=4, hidden=44).eval()
+    narrow.load_state_dict(narrow.adopt(rgb.state_dict())[0])
+    with torch.no_grad():
+        want = rgb(x)
+        y = same(torch.cat([x, code], 1))
+        assert fitted == 5 and y.shape == (1, 4, 64, 96)
+        assert torch.allclose(rgb_of(y), want, atol=1e-6) and torch.allclose(y[:, 3:], code)
+        err = (rgb_of(narrow(torch.cat([x, code], 1))) - want).abs().mean()
+        assert 0 < err < (x - want).abs().mean()  # close to the adopted model, not to its input
+        same.embed.weight[:, 3::4].normal_()  # once the code's weights have learnt something, it is read
+        assert not torch.allclose(rgb_of(same(torch.cat([x, code], 1))), want, atol=1e-3)
+    assert same.adopt(same.state_dict())[1] == 0  # its own design: nothing to fit
+    assert count_macs(narrow, 720, 720) <= 0.8e9 < count_macs(same, 720, 720)
+    meta = {"tile": 64, "splat": {}, "input_points": {}, "eval": {}, "training": {}}
+    info = export_model(narrow, tmp_path / "c.onnx", meta)
+    ops = collections.Counter(n.op_type for n in onnx.load(str(tmp_path / "c.onnx")).graph.node)
+    assert set(ops) <= ALLOWED_FAST_OPS and info["parity"] < 1e-4
+    assert info["input_channels"] == 4 and info["layout"] == LAYOUTS[4]
+
+
+def test_model_metadata_says_its_input_channels(tmp_path):
+    """input_channels is written by the exporter, read as 3 from files that predate it, and a value
+    the engines cannot feed is refused in one line."""
+    meta = {"tile": 64, "splat": {}, "input_points": {}, "eval": {}, "training": {}}
+    export_model(build("paper"), tmp_path / "p.onnx", meta)
+    assert read_metadata(tmp_path / "p.onnx")["input_channels"] == 3
+    old = onnx.load(str(tmp_path / "p.onnx"))
+    keep = [e for e in old.metadata_props if e.key != "pointlift.input_channels"]
+    del old.metadata_props[:]
+    old.metadata_props.extend(keep)
+    onnx.save(old, str(tmp_path / "old.onnx"))
+    assert validate_model(tmp_path / "old.onnx")["input_channels"] == 3
+    for e in old.metadata_props:
+        if e.key == "pointlift.layout":
+            e.value = "NCHW"
+    old.metadata_props.add(key="pointlift.input_channels", value="5")
+    onnx.save(old, str(tmp_path / "bad.onnx"))
+    with pytest.raises(PointliftError, match=r"bad\.onnx.*input_channels 5"):
+        validate_model(tmp_path / "bad.onnx")
 
 
 def test_space_depth_match_onnx_definition():

@@ -10,7 +10,7 @@ import pytest
 from pointlift.assets.types import Mesh, MeshPart, PointCloud
 from pointlift.data.cameras import Camera, look_at, ring_camera
 from pointlift.shaders import shader_source
-from pointlift.splat.params import SplatParams
+from pointlift.splat.params import CODE_EDGE, SplatParams, splat_code
 from pointlift.splat.render import Renderer
 
 SIZE = 128
@@ -118,6 +118,24 @@ def test_disk_covers_a_quarter_pi_of_the_square(r8):
     ).mask.sum()
     assert sq == pytest.approx(edge**2, rel=0.03)
     assert disk == pytest.approx(math.pi / 4 * edge**2, rel=0.03)
+
+
+@pytest.mark.parametrize("shape", ["square", "disk"])
+def test_alpha_is_the_splat_code_against_its_reference(r32, shape):
+    """Alpha = splat_code(radius from the splat's centre): 1 at the point, CODE_EDGE at the edge
+    (Chebyshev radius on a square, Euclidean on a disk), 0 where nothing is drawn."""
+    cam = front_camera()
+    params = SplatParams(law="inverse", lam=2.4, orient="camera", shape=shape)
+    alpha = r32.render_cloud(cloud([0, 0, 0]), cam, params).rgba[..., 3]
+    half = params.size(2.0) * cam.focal / 2.0 / 2.0  # half the edge, px
+    ys, xs = np.mgrid[:SIZE, :SIZE] + 0.5 - SIZE / 2  # pixel centres relative to the splat's centre
+    radius = np.maximum(abs(xs), abs(ys)) / half if shape == "square" else np.hypot(xs, ys) / half
+    inside, outside = radius < 0.97, radius > 1.03  # off the rasterised edge itself
+    want = np.vectorize(splat_code)(radius)
+    assert np.abs(alpha[inside] - want[inside]).max() < 2e-3
+    assert (alpha[outside] == 0).all()
+    assert alpha.max() == pytest.approx(1.0, abs=0.01) and alpha[alpha > 0].min() >= CODE_EDGE - 1e-3
+    assert 0.5 < CODE_EDGE < 1  # a covered pixel reads as covered (Frame.mask: alpha > 0.5)
 
 
 def blinn_phong(albedo, n, v, p: SplatParams):

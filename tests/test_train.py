@@ -271,6 +271,26 @@ def test_init_starts_from_an_onnx_model_or_a_checkpoint(data, tmp_path, capsys):
     assert err.startswith("pointlift train: error: ") and "junk.pt" in err and "\n" not in err
 
 
+def test_splat_code_design_trains_from_an_rgb_run(data, tmp_path, capsys):
+    """--arch-kwargs '{"in_ch": 4, "hidden": 44}' trains on RGB + the inputs' splat code, starting
+    from an RGB run's weights fitted to it (recorded), and exports a 4-channel model; a dataset
+    whose inputs carry no code is one line naming a file."""
+    from nn_synth import make_dataset
+
+    code_data = make_dataset(tmp_path / "code", code=True)
+    base = ["train", "--steps", "1", "--crop", "32", "--no-progress"]
+    assert cli([*base, str(code_data), "--out", str(tmp_path / "rgb")]) == 0  # an RGB model ignores the code
+    four = [*base, "--arch-kwargs", '{"in_ch": 4, "hidden": 44}', "--init", str(tmp_path / "rgb/last.pt")]
+    assert cli([*four, str(code_data), "--out", str(tmp_path / "c4")]) == 0
+    assert "5 of them fitted" in json.loads((tmp_path / "c4/run.json").read_text())["init"]
+    assert cli(["export", str(tmp_path / "c4"), "--out", str(tmp_path / "c4.onnx")]) == 0
+    assert read_metadata(tmp_path / "c4.onnx")["input_channels"] == 4
+    capsys.readouterr()
+    assert cli([*four, str(data), "--out", str(tmp_path / "bad")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "no alpha" in err and "input/" in err, err
+
+
 def test_init_from_an_earlier_design_loads_the_shared_layers(data, tmp_path, capsys):
     """Weights of the fast net without its 1/16 branch load into the design with it (--arch-kwargs
     '{"blocks": 1, "coarse": 3}'): every tensor of the same name and shape, the branch starting

@@ -34,16 +34,36 @@ def _attr(node, name, default=None):
 
 def test_models_are_valid_and_outputs_not_trivial(vectors):
     index, models = vectors
-    assert {"fast", "paper", "fast_opset9", "paper_opset9", "fast_coarse"} <= set(models)
+    assert {"fast", "paper", "fast_opset9", "paper_opset9", "fast_coarse", "fast_code"} <= set(models)
     for case in index["cases"]:
         onnx.checker.check_model(models[case["name"]])
         x = np.fromfile(OUT / case["input"], np.float32).reshape(case["inputShape"])
         y = np.fromfile(OUT / case["output"], np.float32).reshape(case["outputShape"])
         assert np.isfinite(y).all(), case["name"]
-        assert y.shape == (1, 3, index["size"], index["size"])
+        # `fast` outputs its input's channels (the image first), `paper` and the op nets 3
+        assert y.shape == (1, 3 if case["arch"] == "paper" else x.shape[1], index["size"], index["size"])
         # a gl result within 2e-3 of the reference must mean something: the net changes its input
         assert np.abs(y - x).max() > 0.02, case["name"]
         assert y.std() > 0.01, case["name"]
+
+
+def test_splat_code_case(vectors):
+    """fast_code: a 4-channel model (RGB + the splat code) whose input's alpha looks like a splat render."""
+    from pointlift.model_meta import LAYOUTS
+    from pointlift.splat.params import CODE_EDGE
+
+    index, _ = vectors
+    case = next(c for c in index["cases"] if c["name"] == "fast_code")
+    assert case["metadata"]["pointlift.input_channels"] == "4"
+    assert case["metadata"]["pointlift.layout"] == LAYOUTS[4]
+    assert case["inputShape"][1] == 4 and case["outputShape"][1] == 4
+    code = np.fromfile(OUT / case["input"], np.float32).reshape(case["inputShape"])[0, 3]
+    covered = code > 0
+    assert 0.1 < covered.mean() < 0.9  # background and splats both present
+    assert code[covered].min() >= CODE_EDGE - 1e-6 and code.max() <= 1
+    assert len(np.unique(code[covered])) > 2  # a code that varies inside the squares
+    # the rest are RGB models (input_channels 3, also where older exports lack the key)
+    assert all(c["inputShape"][1] == 3 for c in index["cases"] if c["name"] != "fast_code")
 
 
 def test_every_claimed_op_and_variant_is_covered(vectors):

@@ -36,7 +36,7 @@ from .data.dataset import PairDataset, spread_over_depths
 from .errors import fail
 from .model_meta import validate_model
 from .nn import metrics as M
-from .nn.arch import crop_to_stride
+from .nn.arch import crop_to_stride, rgb_of
 
 if TYPE_CHECKING:
     from PIL import Image as PILImage
@@ -209,7 +209,7 @@ def evaluate(
     meta = validate_model(onnx_path)  # parses, checks, metadata present: else one line
     if subjects is None:
         subjects = run_val
-    pairs = PairDataset(dataset, subjects)
+    pairs = PairDataset(dataset, subjects, channels=meta["input_channels"])
     if len(pairs) == 0:
         raise fail(Path(dataset) / "manifest.json", "no views to evaluate")
     units = choose_units(pairs.views, views)
@@ -246,10 +246,11 @@ def evaluate(
             prev = None
             for i in u:  # every frame once, in order: each consecutive pair scored from what is at hand
                 sample = pairs[i]
-                x = crop_to_stride(sample["input"], s)[None]
+                x_in = crop_to_stride(sample["input"], s)[None]  # what the model takes (RGB or RGB + code)
+                x = rgb_of(x_in)  # the raw input image, scored as the baseline
                 y = crop_to_stride(sample["target"], s)[None]
                 m = crop_to_stride(sample["mask"], s)
-                out_img = torch.from_numpy(sess.run([out_name], {in_name: x.numpy()})[0])
+                out_img = rgb_of(torch.from_numpy(sess.run([out_name], {in_name: x_in.numpy()})[0]))
                 for n, fn in fns.items():
                     scores["baseline"][n].append(cache.get(sample["id"], n, partial(_score, fn, x, y)))
                     scores["model"][n].append(float(fn(out_img, y)[0]))

@@ -27,7 +27,7 @@ import torch
 from .atomic import atomic_path
 from .errors import PointliftError, fail
 from .model_meta import read_metadata, write_metadata
-from .nn.arch import build
+from .nn.arch import build, in_channels
 from .nn.checkpoint import load_checkpoint_dict
 from .splat.params import SplatParams
 
@@ -57,7 +57,7 @@ def load_checkpoint(run: str | os.PathLike[str], which: str = "best") -> tuple[t
 
 
 def _to_onnx_bytes(model: torch.nn.Module, opset: int, size: int) -> bytes:
-    x = torch.rand(1, 3, size, size)
+    x = torch.rand(1, in_channels(model), size, size)
     buf = io.BytesIO()
     with warnings.catch_warnings():
         # the TorchScript exporter is the one that reaches opset 9; its notices are expected
@@ -109,7 +109,7 @@ def parity(model: torch.nn.Module, onnx_path: str | os.PathLike[str], sizes: Seq
     worst = 0.0
     model = model.eval()
     for h, w in sizes:
-        x = torch.rand(1, 3, h, w, generator=gen)
+        x = torch.rand(1, in_channels(model), h, w, generator=gen)
         with torch.no_grad():
             ref = model(x).numpy()
         out = sess.run([OUTPUT_NAME], {INPUT_NAME: x.numpy()})[0]
@@ -144,6 +144,7 @@ def export_model(
         "input_name": INPUT_NAME,
         "output_name": OUTPUT_NAME,
         "stride": s,
+        "input_channels": in_channels(model),
         **meta,
     }
     write_metadata(proto, full)

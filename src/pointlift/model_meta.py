@@ -24,7 +24,8 @@ KEYS = {
     "pointlift.arch": "architecture name: 'fast' or 'paper'",
     "pointlift.input_name": "name of the graph input",
     "pointlift.output_name": "name of the graph output",
-    "pointlift.layout": "always 'NCHW float32 RGB [0,1]'",
+    "pointlift.layout": "LAYOUTS[input_channels]: 'NCHW float32 RGB [0,1]' or 'NCHW float32 RGBA [0,1] ...'",
+    "pointlift.input_channels": "3: the splat image's RGB; 4: RGB and its alpha, the splat code (int)",
     "pointlift.stride": "H and W must be multiples of this (int)",
     "pointlift.tile": "tile size the model was trained and evaluated at (int, px)",
     "pointlift.splat": "JSON SplatParams the training inputs were rendered with",
@@ -32,14 +33,19 @@ KEYS = {
     "pointlift.eval": "JSON evaluation figures (Table 3, per depth) on held-out people",
     "pointlift.training": "JSON: dataset, steps, loss, wall time, hardware",
 }
-LAYOUT = "NCHW float32 RGB [0,1]"
+LAYOUTS = {3: "NCHW float32 RGB [0,1]", 4: "NCHW float32 RGBA [0,1], A = splat code"}
+"""Input layout by channel count. The splat code is the splat pass's alpha (shaders/splat.frag:
+1 at the point, falling to SplatParams' CODE_EDGE at the splat's edge, 0 where no splat is);
+the output's first three channels are the image (RGB [0,1]), any others are ignored. A model
+without ``input_channels`` (older files) takes RGB."""
 JSON_KEYS = {"pointlift.splat", "pointlift.input_points", "pointlift.eval", "pointlift.training"}
 
 
 def write_metadata(model: onnx.ModelProto, meta: dict) -> None:
     """Set ``meta`` (short keys: 'arch', 'splat', ...) on an onnx.ModelProto in place."""
     del model.metadata_props[:]
-    full = {"format": FORMAT, "layout": LAYOUT, **meta}
+    channels = int(meta.get("input_channels", 3))
+    full = {"format": FORMAT, "layout": LAYOUTS[channels], "input_channels": channels, **meta}
     for short, value in full.items():
         key = f"pointlift.{short}"
         if key not in KEYS:
@@ -62,9 +68,10 @@ def read_metadata(path_or_model: str | os.PathLike | onnx.ModelProto) -> dict:
             continue
         short = entry.key[len("pointlift.") :]
         out[short] = json.loads(entry.value) if entry.key in JSON_KEYS else entry.value
-    for intkey in ("stride", "tile"):
+    for intkey in ("stride", "tile", "input_channels"):
         if intkey in out:
             out[intkey] = int(out[intkey])
+    out.setdefault("input_channels", 3)
     return out
 
 
@@ -116,6 +123,8 @@ def validate_model(path: str | os.PathLike) -> dict:
         raise fail(path, f"model metadata format {meta.get('format')!r} is not {FORMAT!r}")
     if meta["stride"] < 1:
         raise fail(path, f"bad pointlift metadata (stride {meta['stride']})")
+    if meta["input_channels"] not in LAYOUTS:
+        raise fail(path, f"bad pointlift metadata (input_channels {meta['input_channels']}: not 3 or 4)")
     foreign = sorted({f"{n.domain}.{n.op_type}" for n in model.graph.node if n.domain not in SUPPORTED_DOMAINS})
     if foreign:
         raise fail(path, f"uses operators the viewer cannot run: {', '.join(foreign[:5])}")

@@ -33,3 +33,11 @@ def _expand(name: str, seen: set) -> str:
         raise ValueError(f"shaders/{name}: recursive #include")
     text = (SHADER_DIR / name).read_text()
     return _INCLUDE.sub(lambda m: _expand(m.group(1), seen | {name}), text)
+
+
+def shader_constant(name: str, const: str) -> float:
+    """The value of ``const float CONST = ...;`` in ``shaders/NAME`` (a contract the shader defines)."""
+    m = re.search(rf"\bconst\s+float\s+{const}\s*=\s*([-+0-9.eE]+)\s*;", _expand(name, set()))
+    if m is None:
+        raise ValueError(f"shaders/{name}: no const float {const}")
+    return float(m.group(1))

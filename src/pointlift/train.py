@@ -61,7 +61,7 @@ from .config_cli import option
 from .data.manifest import Manifest
 from .errors import PointliftError, fail
 from .nn import metrics
-from .nn.arch import build, count_params, crop_to_stride
+from .nn.arch import build, count_params, crop_to_stride, in_channels, rgb_of
 from .nn.checkpoint import init_weights, resume_state, rng_state
 from .nn.losses import DEFAULT_LOSS, Loss, temporal_loss
 
@@ -242,7 +242,7 @@ def validate(
         sample = pairs[i]
         x = crop_to_stride(sample["input"], s)[None].to(device)
         y = crop_to_stride(sample["target"], s)[None].to(device)
-        out = model(x) if what == "model" else x
+        out = rgb_of(model(x) if what == "model" else x)
         vals.append(float(fn(out.float(), y).mean()))
     model.train(was_training)
     return float(np.mean(vals)) if vals else float("nan")
@@ -388,11 +388,14 @@ class Trainer:
             raise PointliftError(f"--temporal {cfg.temporal}: expected a weight >= 0")
         train_subjects, val_subjects = split_subjects(cfg.dataset, cfg.val_subjects, cfg.seed, cfg.monitor_subjects)
         cfg.val_subjects = val_subjects
-        self.pairs = PairDataset(cfg.dataset, train_subjects, first_frames=True)
-        self.val_pairs = PairDataset(cfg.dataset, val_subjects or train_subjects, first_frames=True)
+        c = in_channels(self.model)
+        self.pairs = PairDataset(cfg.dataset, train_subjects, first_frames=True, channels=c)
+        self.val_pairs = PairDataset(cfg.dataset, val_subjects or train_subjects, first_frames=True, channels=c)
         self.val_idx = spread_over_depths(self.val_pairs.views, cfg.val_views)
         self.mon_pairs = (
-            PairDataset(cfg.dataset, cfg.monitor_subjects, first_frames=True) if cfg.monitor_subjects else None
+            PairDataset(cfg.dataset, cfg.monitor_subjects, first_frames=True, channels=c)
+            if cfg.monitor_subjects
+            else None
         )
         self.mon_idx = spread_over_depths(self.mon_pairs.views, cfg.val_views) if self.mon_pairs else []
         if cfg.temporal > 0 and not any(self.pairs.partner_of(i) for i in range(len(self.pairs))):
@@ -500,7 +503,7 @@ class Trainer:
             x = x.contiguous(memory_format=torch.channels_last)
             y = y.contiguous(memory_format=torch.channels_last)
         with torch.autocast(device.type, dtype=self.amp_dtype, enabled=self.use_amp):
-            out = self.net(x).float()
+            out = rgb_of(self.net(x)).float()
             loss, parts = self.loss_fn(out[:n] if pair else out, y)
             if pair:
                 t = temporal_loss(

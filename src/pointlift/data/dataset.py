@@ -46,6 +46,18 @@ def load_rgb(path: str | os.PathLike[str]) -> torch.Tensor:
     return torch.from_numpy(_read_png(path, "RGB", "image")).permute(2, 0, 1).float().div_(255.0)
 
 
+def load_input(path: str | os.PathLike[str], channels: int = 3) -> torch.Tensor:
+    """Input PNG -> float32 CHW in [0, 1]: RGB, or (``channels=4``) RGB and the splat code its
+    alpha holds (see model_meta.LAYOUTS); an input without alpha cannot give the code."""
+    if channels == 3:
+        return load_rgb(path)
+    with Image.open(path) as im:
+        has_alpha = im.mode in ("RGBA", "LA") or "transparency" in im.info
+    if not has_alpha:
+        raise fail(path, "has no alpha, the splat code a 4-channel model reads (regenerate the dataset)")
+    return torch.from_numpy(_read_png(path, "RGBA", "image")).permute(2, 0, 1).float().div_(255.0)
+
+
 def load_mask(path: str | os.PathLike[str]) -> torch.Tensor:
     """8-bit mask PNG -> float32 1HW in [0, 1]."""
     return torch.from_numpy(_read_png(path, "L", "mask"))[None].float().div_(255.0)
@@ -53,12 +65,18 @@ def load_mask(path: str | os.PathLike[str]) -> torch.Tensor:
 
 class PairDataset(torch.utils.data.Dataset):
     """Whole views of a dataset folder, optionally only some subjects; ``first_frames``: only lone
-    views and frame 0 of each track (the others stay reachable as partners)."""
+    views and frame 0 of each track (the others stay reachable as partners); ``channels``: of
+    the input (3: RGB, 4: RGB + splat code, see ``load_input``)."""
 
     def __init__(
-        self, folder: str | os.PathLike[str], subjects: Iterable[str] | None = None, first_frames: bool = False
+        self,
+        folder: str | os.PathLike[str],
+        subjects: Iterable[str] | None = None,
+        first_frames: bool = False,
+        channels: int = 3,
     ) -> None:
         self.folder = Path(folder)
+        self.channels = channels
         self.manifest = Manifest.load(self.folder)
         names = {s.name for s in self.manifest.subjects}
         if subjects is not None:
@@ -86,7 +104,7 @@ class PairDataset(torch.utils.data.Dataset):
     def load(self, v: ViewRecord) -> dict[str, Any]:
         """One view's tensors (see ``__getitem__``)."""
         return {
-            "input": load_rgb(self.folder / v.input),
+            "input": load_input(self.folder / v.input, self.channels),
             "target": load_rgb(self.folder / v.target),
             "mask": load_mask(self.folder / v.mask),
             "depth": float(v.depth),

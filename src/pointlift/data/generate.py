@@ -473,7 +473,7 @@ def unique_names(names: list[str]) -> list[str]:
 
 # --- rendering one view --------------------------------------------------------------
 def png_bytes(array: np.ndarray) -> bytes:
-    """PNG of an (H, W, 3) or (H, W) uint8 array, with fixed options (deterministic)."""
+    """PNG of an (H, W, 4), (H, W, 3) or (H, W) uint8 array, with fixed options (deterministic)."""
     from PIL import Image
 
     buf = io.BytesIO()
@@ -540,7 +540,8 @@ def render_view(
         assert scene.target_cloud is not None and scene.target_params is not None  # no mesh: a cloud target
         params = replace(scene.target_params, lighting=True) if lit else scene.target_params
         target = renderer.render_cloud(scene.target_cloud, cam, params)
-    images = ((rec.input, sparse.rgb8()), (rec.target, target.rgb8()), (rec.mask, target.mask8()))
+    # the input keeps its alpha, the splat code (a fourth network input); RGB models drop it
+    images = ((rec.input, sparse.rgba8()), (rec.target, target.rgb8()), (rec.mask, target.mask8()))
     for rel, array in images:
         if writer is None:
             atomic_write(out / rel, png_bytes(array))

@@ -29,6 +29,14 @@ are multiples of ``STRIDES[arch]``:
   conv starts at zero, so weights of the design without it load into the
   shared layers and the net starts as that one (``bench/context.py``).
 
+Input channels (``in_ch``, the model metadata's ``input_channels``): 3 is RGB; 4 adds the
+splat code the splat pass writes into alpha (``SplatParams.CODE_EDGE``: 1 at the point,
+falling to 0.6 at its square's edge, 0 where no splat is). Both nets output ``in_ch``
+channels for ``fast`` (the residual keeps the input's layout; the code passes through) and 3
+for ``paper``; the first three are the image (``rgb_of``). ``fast`` with the code:
+``FastNet(in_ch=4, hidden=44)``, 0.79 GMAC; ``FastNet.adopt`` turns an RGB model's weights
+into it so that it starts as that model.
+
 Space-to-depth / depth-to-space here follow the ONNX definitions
 (``SpaceToDepth`` and ``DepthToSpace`` in DCR mode, channel index =
 (dy * b + dx) * C + c), which differ from torch's PixelUnshuffle/PixelShuffle
@@ -181,9 +189,10 @@ class PaperNet(nn.Module):
     arch = "paper"
     stride = STRIDES["paper"]
 
-    def __init__(self):
+    def __init__(self, in_ch: int = 3):
         super().__init__()
-        self.c1 = ConvLayer(3, 8, 9)
+        self.in_ch = in_ch
+        self.c1 = ConvLayer(in_ch, 8, 9)
         self.c2 = ConvLayer(8, 16, 3, stride=2)
         self.c3 = ConvLayer(16, 32, 3, stride=2)
         self.res = nn.Sequential(*[ResidualBlock(32) for _ in range(5)])
@@ -242,12 +251,15 @@ class FastNet(nn.Module):
     arch = "fast"
     stride = STRIDES["fast"]
 
-    def __init__(self, width: int = 32, blocks: int = 2, mid: int = 16, hidden: int = 64, coarse: int = 0):
+    def __init__(
+        self, width: int = 32, blocks: int = 2, mid: int = 16, hidden: int = 64, coarse: int = 0, in_ch: int = 3
+    ):
         super().__init__()
         self.stride = stride("fast", coarse=coarse)
+        self.in_ch = in_ch
         self.down8 = SpaceToDepth(8)
         self.down4 = SpaceToDepth(4)
-        self.embed = nn.Conv2d(3 * 64, width, 1)  # 8x8 patch embedding
+        self.embed = nn.Conv2d(in_ch * 64, width, 1)  # 8x8 patch embedding
         self.head = nn.Conv2d(width, width, 3, padding=1)
         self.blocks = _res_blocks(width, blocks)
         if coarse:  # 1/16: space-to-depth 2 -> 1x1 -> residual blocks -> 1x1 -> depth-to-space 2
@@ -260,9 +272,9 @@ class FastNet(nn.Module):
             nn.init.zeros_(cast(torch.Tensor, self.coarse_out.bias))  # made with bias=True
         self.up2 = nn.Conv2d(width, mid * 4, 3, padding=1)  # -> depth-to-space 2 -> mid @ 1/4
         self.shuffle2 = DepthToSpace(2)
-        # per 4x4 cell: context + the cell's 48 input values -> hidden -> a delta for its 48 values
-        self.mix = nn.Conv2d(mid + 3 * 16, hidden, 1)
-        self.out = nn.Conv2d(hidden, 3 * 16, 1)
+        # per 4x4 cell: context + the cell's 16 * in_ch input values -> hidden -> a delta for them
+        self.mix = nn.Conv2d(mid + in_ch * 16, hidden, 1)
+        self.out = nn.Conv2d(hidden, in_ch * 16, 1)
         self.shuffle4 = DepthToSpace(4)
         icnr_(self.up2.weight, 2)
         nn.init.zeros_(self.out.weight)  # zero start: output == input
@@ -281,6 +293,61 @@ class FastNet(nn.Module):
         h = F.relu(self.mix(torch.cat([h, x4], dim=1)))
         # the residual is added in the space-to-depth layout: depth-to-space(x4) == x
         return clamp01(self.shuffle4(x4 + self.out(h)))
+
+    def adopt(self, state: dict[str, torch.Tensor]) -> tuple[dict[str, torch.Tensor], int]:
+        """``state`` of a fast net with fewer input channels or another MLP width, fitted to
+        this one so that it computes the same image: new input channels get zero weights (and
+        so does the delta of a new output channel); a narrower MLP keeps the hidden units with
+        the largest output weights, a wider one starts its new units with their fresh input
+        weights and zero output weights. Returns the state and how many tensors were fitted."""
+        own = self.state_dict()
+        names = ("embed.weight", "mix.weight", "mix.bias", "out.weight", "out.bias")
+        if any(k not in state for k in names):
+            return state, 0
+        c_old, h_old = state["embed.weight"].shape[1] // 64, state["mix.weight"].shape[0]
+        c_new, h_new = self.in_ch, own["mix.weight"].shape[0]
+        mid = own["mix.weight"].shape[1] - 16 * c_new
+        if (c_old, h_old) == (c_new, h_new) or c_old > c_new or state["mix.weight"].shape[1] != mid + 16 * c_old:
+            return state, 0  # the same design, or one this cannot fit: shapes decide
+        out_w = _regroup(state["out.weight"], 0, 16, c_new)
+        keep = out_w.flatten(1).norm(dim=0).argsort(descending=True)[:h_new].sort().values
+        mix_w = state["mix.weight"]
+        mix_w = torch.cat([mix_w[:, :mid], _regroup(mix_w[:, mid:], 1, 16, c_new)], dim=1)
+        mix_w, mix_b, out_w = mix_w[keep], state["mix.bias"][keep], out_w[:, keep]
+        if h_new > h_old:  # new hidden units: their own initial input weights, zero output weights
+            mix_w = torch.cat([mix_w, own["mix.weight"][h_old:]])
+            mix_b = torch.cat([mix_b, own["mix.bias"][h_old:]])
+            out_w = torch.cat([out_w, out_w.new_zeros(out_w.shape[0], h_new - h_old, 1, 1)], dim=1)
+        fitted = {
+            "embed.weight": _regroup(state["embed.weight"], 1, 64, c_new),
+            "mix.weight": mix_w,
+            "mix.bias": mix_b,
+            "out.weight": out_w,
+            "out.bias": _regroup(state["out.bias"], 0, 16, c_new),
+        }
+        return {**state, **fitted}, len(fitted)
+
+
+def _regroup(t: torch.Tensor, dim: int, blocks: int, c_new: int) -> torch.Tensor:
+    """``t`` with its ``dim`` in space-to-depth layout (``blocks`` groups of C channels) widened
+    to groups of ``c_new`` channels, the new ones zero."""
+    c_old = t.shape[dim] // blocks
+    shape = (*t.shape[:dim], blocks, c_old, *t.shape[dim + 1 :])
+    g = t.reshape(shape)
+    pad = list(shape)
+    pad[dim + 1] = c_new - c_old
+    g = torch.cat([g, g.new_zeros(pad)], dim=dim + 1)
+    return g.reshape(*t.shape[:dim], blocks * c_new, *t.shape[dim + 1 :])
+
+
+def in_channels(model: nn.Module) -> int:
+    """Input channels of a network of this module (3: RGB, 4: RGB + splat code)."""
+    return int(getattr(model, "in_ch", 3))
+
+
+def rgb_of(y: torch.Tensor) -> torch.Tensor:
+    """The image of a network's output (its first three channels)."""
+    return y if y.shape[1] == 3 else y[:, :3]
 
 
 # --- factory and counters ---------------------------------------------------
@@ -327,7 +394,7 @@ def count_macs(model: nn.Module, height: int = 720, width: int = 720) -> int:
     try:
         with torch.no_grad():
             model.eval()
-            model(torch.zeros(1, 3, height, width))
+            model(torch.zeros(1, in_channels(model), height, width))
     finally:
         for h in handles:
             h.remove()

@@ -165,6 +165,8 @@ def init_weights(path: str | os.PathLike, model: torch.nn.Module, arch: str) -> 
         if ckpt["arch"] != arch:
             raise fail(path, f"is a {ckpt['arch']!r} checkpoint, this run trains {arch!r}")
         state = ckpt["model"]
+    adopt = getattr(model, "adopt", None)  # a net that can fit an earlier design's tensors (FastNet)
+    state, fitted = adopt(state) if adopt else (state, 0)
     own = model.state_dict()
     shared = [k for k in own if k in state]
     other = [k for k in shared if tuple(state[k].shape) != tuple(own[k].shape)]
@@ -175,5 +177,6 @@ def init_weights(path: str | os.PathLike, model: torch.nn.Module, arch: str) -> 
     # initialisation (zero-started branches, so the net starts as the loaded one)
     model.load_state_dict({**own, **{k: state[k] for k in shared}})
     fresh, unused = len(own) - len(shared), len(state) - len(shared)
-    parts = [f"{arch}, {len(shared)} tensors"] + [f"{fresh} new ones fresh"] * bool(fresh)
+    parts = [f"{arch}, {len(shared)} tensors"] + [f"{fitted} of them fitted"] * bool(fitted)
+    parts += [f"{fresh} new ones fresh"] * bool(fresh)
     return f"{path.name} ({'; '.join(parts + [f'{unused} of the file unused'] * bool(unused))})"

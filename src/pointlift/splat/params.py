@@ -24,6 +24,12 @@ a cloud of spacing s (``splat.spacing.cloud_spacing``) is drawn at size x s / s_
 points alike. The default s_ref is the median spacing of 100 k surface samples of
 the 16 MakeHuman people in ../shared/data/humans (5.6 mm; 4.2-7.2 mm per person),
 the density the default law was fitted and the default model trained on.
+
+The splat pass's alpha is the *splat code* (``shaders/splat.frag`` defines it): 1 at
+the point, falling linearly to ``CODE_EDGE`` at the splat's edge (radius r in [0, 1]:
+max(|u|, |v|) of the square's corner coordinates, |(u, v)| of a disk), 0 where no splat
+is drawn; ``splat_code`` is its reference. A network with four input channels reads it
+(``model_meta.LAYOUTS``): where inside its square a pixel lies, and a hole from white cloth.
 """
 
 from __future__ import annotations
@@ -36,9 +42,19 @@ from typing import TYPE_CHECKING
 
 from ..atomic import atomic_write
 from ..errors import fail
+from ..shaders import shader_constant
 
 if TYPE_CHECKING:
     import numpy as np
+
+CODE_EDGE = shader_constant("splat.frag", "CODE_EDGE")
+"""The splat code at a splat's edge (> 0.5: a covered pixel's alpha reads as covered)."""
+
+
+def splat_code(r: float) -> float:
+    """The splat code (alpha) at radius ``r`` in [0, 1] from the splat's centre."""
+    return 1.0 - (1.0 - CODE_EDGE) * min(max(r, 0.0), 1.0)
+
 
 LAWS = ("inverse", "poly")
 SHAPES = ("square", "disk")

@@ -53,7 +53,8 @@ QUAD = np.array([[-1, -1, 0], [1, -1, 0], [-1, 1, 0], [1, 1, 0]], dtype="f4")
 
 @dataclass
 class Frame:
-    """One rendered image, row 0 = top; alpha is 1 where something was drawn.
+    """One rendered image, row 0 = top; alpha is 0 where nothing was drawn, 1 on a mesh and
+    the splat code (1 at the point down to ``CODE_EDGE`` at its edge, > 0.5) on a splat.
 
     ``data`` is the framebuffer as read back: (H, W, 4) uint8 for an 8-bit
     renderer, float32 in [0, 1] for a float one.
@@ -84,6 +85,12 @@ class Frame:
         if self.data.dtype == np.uint8:
             return np.ascontiguousarray(self.data[..., :3])
         return np.clip(np.rint(self.data[..., :3] * 255.0), 0, 255).astype(np.uint8)
+
+    def rgba8(self) -> np.ndarray:
+        """(H, W, 4) uint8: the colour and the alpha (for a splat render: the splat code)."""
+        if self.data.dtype == np.uint8:
+            return np.ascontiguousarray(self.data)
+        return np.clip(np.rint(self.data * 255.0), 0, 255).astype(np.uint8)
 
     def mask8(self) -> np.ndarray:
         """(H, W) uint8: 255 where covered, 0 elsewhere (the dataset's mask PNG)."""

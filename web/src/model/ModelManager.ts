@@ -12,7 +12,7 @@
 import type { Enhancer } from '../viewer/Enhancer';
 import type { Messages } from '../ui/Messages';
 import type { Viewer } from '../viewer/Viewer';
-import { readMetadata, splatParamsOf, type ModelMetadata } from './metadata';
+import { inputChannelsOf, readMetadata, splatParamsOf, type ModelMetadata } from './metadata';
 
 type NnModule = {
   createEnhancer?: (opts: {
@@ -54,6 +54,7 @@ export class ModelManager {
     let meta: ModelMetadata;
     try {
       meta = readMetadata(bytes);
+      inputChannelsOf(meta); // 3 (RGB) or 4 (RGB + splat code), else a message and no model
       const params = splatParamsOf(meta);
       if (params) this.viewer.setParams({ ...params, scale: this.viewer.params.scale });
       else this.messages.info(`${name}: no pointlift.splat metadata; keeping the current size law`);

@@ -12,11 +12,21 @@ import { parseSplatParams, type SplatParams } from '../splat/params';
 export { OnnxError };
 
 export const FORMAT = 'pointlift-model/1';
-export const LAYOUT = 'NCHW float32 RGB [0,1]';
+/**
+ * Input layout by channel count (LAYOUTS in model_meta.py): 3 is the splat image's RGB; 4 adds
+ * its alpha, the splat code (shaders/splat.frag: 1 at the point falling to CODE_EDGE at the
+ * splat's edge, 0 where no splat is). A network's output's first three channels are the image.
+ */
+export const LAYOUTS: Readonly<Record<InputChannels, string>> = {
+  3: 'NCHW float32 RGB [0,1]',
+  4: 'NCHW float32 RGBA [0,1], A = splat code',
+};
+/** The input channel counts the viewer feeds. */
+export type InputChannels = 3 | 4;
 /** Keys whose values are JSON (JSON_KEYS in model_meta.py). */
 export const JSON_KEYS = new Set(['pointlift.splat', 'pointlift.input_points', 'pointlift.eval', 'pointlift.training']);
 /** Keys whose values are ints (read_metadata's int keys). */
-export const INT_KEYS = new Set(['pointlift.stride', 'pointlift.tile']);
+export const INT_KEYS = new Set(['pointlift.stride', 'pointlift.tile', 'pointlift.input_channels']);
 
 /** read_metadata()'s dict: short keys (model_meta.KEYS without 'pointlift.'). */
 export interface ModelMetadata {
@@ -25,6 +35,8 @@ export interface ModelMetadata {
   input_name?: string;
   output_name?: string;
   layout?: string;
+  /** 3 (RGB) or 4 (RGB + splat code); 3 when the file does not say (older exports) */
+  input_channels?: number;
   stride?: number;
   tile?: number;
   splat?: Record<string, unknown>;
@@ -36,8 +48,9 @@ export interface ModelMetadata {
 
 /**
  * The `pointlift.*` metadata of a model as short keys ('arch', 'tile', 'splat', …),
- * JSON values decoded and ints parsed, like read_metadata() in model_meta.py.
- * Throws OnnxError on bytes that are not an ONNX model or on a malformed value.
+ * JSON values decoded and ints parsed, like read_metadata() in model_meta.py
+ * (`input_channels` defaults to 3). Throws OnnxError on bytes that are not an ONNX
+ * model or on a malformed value; the channel count is checked by inputChannelsOf.
  */
 export function readMetadata(bytes: ArrayBuffer | Uint8Array): ModelMetadata {
   const out: ModelMetadata = {};
@@ -51,12 +64,33 @@ export function readMetadata(bytes: ArrayBuffer | Uint8Array): ModelMetadata {
         throw new OnnxError(`model metadata ${key} is not valid JSON`);
       }
     } else if (INT_KEYS.has(key)) {
-      const n = Number.parseInt(value, 10);
-      if (!Number.isFinite(n)) throw new OnnxError(`model metadata ${key} is not an integer: ${value}`);
-      out[short] = n;
+      // as Python's int(): an optional sign and digits, blanks around ('4.5' and '4px' are errors)
+      if (!/^\s*[+-]?\d+\s*$/.test(value)) throw new OnnxError(`model metadata ${key} is not an integer: ${value}`);
+      out[short] = Number.parseInt(value, 10);
     } else out[short] = value;
   }
+  out.input_channels ??= 3;
   return out;
+}
+
+/**
+ * The input channel count of a model (its `input_channels`, 3 when absent), checked: the viewer
+ * feeds 3 (RGB) or 4 (RGB + splat code), and a `layout` naming the other count contradicts it.
+ * Throws OnnxError with a message for the user otherwise.
+ */
+export function inputChannelsOf(meta: { input_channels?: unknown; layout?: unknown }): InputChannels {
+  const c = meta.input_channels ?? 3;
+  if (c !== 3 && c !== 4) {
+    throw new OnnxError(
+      `model metadata pointlift.input_channels is ${JSON.stringify(c)}: the viewer runs models of 3 (RGB) or 4 (RGB + splat code) input channels`,
+    );
+  }
+  const other = c === 3 ? 4 : 3;
+  if (meta.layout === LAYOUTS[other])
+    throw new OnnxError(
+      `model metadata pointlift.layout '${meta.layout}' contradicts pointlift.input_channels ${c} (layout '${LAYOUTS[c]}')`,
+    );
+  return c;
 }
 
 /** The SplatParams a model was trained with, or null when it does not say. */

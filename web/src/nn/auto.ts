@@ -86,9 +86,10 @@ export async function chooseEngine(
   const t0 = performance.now();
   const results: ProbeResult[] = [];
   const orts = new Map<ProbedEngine, OrtEngine>();
-  const input = pool.acquire(3, tile, tile, glEngine.maxSize);
+  const input = pool.acquire(glEngine.inputChannels, tile, tile, glEngine.maxSize);
   try {
     // the pool's texture holds whatever was there: clear it so every engine sees the same (black) tile
+    // (with a 4-channel model, its splat code is 0 too: all background)
     gl.bindFramebuffer(gl.FRAMEBUFFER, input.fbo);
     gl.viewport(0, 0, input.texW, input.texH);
     gl.disable(gl.SCISSOR_TEST);
@@ -113,7 +114,11 @@ export async function chooseEngine(
     const ortKinds: ProbedEngine[] = (await hasWebGpu()) ? ['ort-webgpu', 'ort-wasm'] : ['ort-wasm'];
     for (const kind of ortKinds) {
       try {
-        const ort = await OrtEngine.create(model, { backend: kind === 'ort-webgpu' ? 'webgpu' : 'wasm', warmup: null });
+        const ort = await OrtEngine.create(model, {
+          backend: kind === 'ort-webgpu' ? 'webgpu' : 'wasm',
+          warmup: null,
+          inputChannels: glEngine.inputChannels,
+        });
         orts.set(kind, ort);
         results.push(
           await probe(kind, async () => {

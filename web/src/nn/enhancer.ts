@@ -13,6 +13,7 @@
  * wait in Chromium).
  */
 import type { WebGLRenderer } from 'three';
+import { type InputChannels, inputChannelsOf } from '../model/metadata';
 import type { EnhanceFrame, Enhancer } from '../viewer/Enhancer';
 import { type EngineProbe, chooseEngine, probeSummary } from './auto';
 import { GlEngine, syncGpu } from './gl/engine';
@@ -43,6 +44,9 @@ interface ModelInfo {
   tile?: number;
   stride?: number;
   arch?: string;
+  /** 3: the splat image's RGB; 4: RGB and its alpha, the splat code (default 3) */
+  input_channels?: number;
+  layout?: string;
 }
 
 /** A pending or finished asynchronous (ort) result of one crop. */
@@ -67,6 +71,10 @@ export class NnEnhancer implements Enhancer {
   lastError: string | null = null;
   /** engine=auto: the chosen engine and each candidate's ms; null when the engine was forced */
   engineProbe: EngineProbe | null = null;
+  /** tests: set true and the next crop tensor (what the network is fed) is read back into lastCrop */
+  captureCrop = false;
+  /** the crop captured with captureCrop: NCHW floats, row 0 = top of the crop */
+  lastCrop: { c: number; h: number; w: number; rect: Rect; data: Float32Array } | null = null;
   private passes: CropPasses;
   private timer: GpuTimer;
   private slots = new Map<string, AsyncSlot>();
@@ -78,6 +86,8 @@ export class NnEnhancer implements Enhancer {
     private ort: OrtEngine | null,
     size: CropSize,
     private opts: EnhancerOptions,
+    /** channels of the crop tensor the network takes: 3 (RGB) or 4 (RGB + splat code) */
+    readonly inputChannels: InputChannels,
   ) {
     this.size = size;
     this.crop = opts.crop ?? 'centre';
@@ -94,9 +104,14 @@ export class NnEnhancer implements Enhancer {
     opts: EnhancerOptions = {},
   ): Promise<NnEnhancer> {
     const u8 = bytes instanceof Uint8Array ? bytes : new Uint8Array(bytes);
+    const channels = inputChannelsOf(meta); // throws on a count the viewer cannot feed
     const model = decodeModel(u8);
     const input = model.graph.inputs.find((i) => !model.graph.initializers.has(i.name));
     const dims = input?.shape ?? [];
+    if (typeof dims[1] === 'number' && dims[1] > 0 && dims[1] !== channels)
+      throw new Error(
+        `the model's input has ${dims[1]} channels but its metadata says ${channels} (pointlift.input_channels)`,
+      );
     const fixedH = typeof dims[2] === 'number' && dims[2] > 0 ? dims[2] : 0;
     const fixedW = typeof dims[3] === 'number' && dims[3] > 0 ? dims[3] : 0;
     if (fixedH && fixedH !== fixedW)
@@ -105,7 +120,7 @@ export class NnEnhancer implements Enhancer {
     const tile = fixedH || Math.max(stride, Math.floor((opts.tile ?? meta.tile ?? 720) / stride) * stride);
     const size: CropSize = { tile, fixed: fixedH > 0, stride };
     // the gl engine also does the crop/composite textures' bookkeeping for the ort engines
-    const glEngine = new GlEngine(gl, model, { precision: opts.precision });
+    const glEngine = new GlEngine(gl, model, { precision: opts.precision, inputChannels: channels });
     const engine = opts.engine ?? 'auto';
     let ort: OrtEngine | null = null;
     let probe: EngineProbe | null = null;
@@ -113,14 +128,14 @@ export class NnEnhancer implements Enhancer {
       ({ ort, probe } = await chooseEngine(glEngine, u8, tile));
     } else if (engine === 'gl') {
       glEngine.prepare(tile, tile); // compiles every pass; throws naming an unsupported op
-      const warm = glEngine.pool.acquire(3, tile, tile, glEngine.maxSize);
+      const warm = glEngine.pool.acquire(channels, tile, tile, glEngine.maxSize);
       glEngine.run(warm);
       glEngine.pool.release(warm);
     } else {
       const backend = engine === 'ort' ? 'auto' : engine === 'ort-webgpu' ? 'webgpu' : 'wasm';
-      ort = await OrtEngine.create(u8, { backend, warmup: [tile, tile] });
+      ort = await OrtEngine.create(u8, { backend, warmup: [tile, tile], inputChannels: channels });
     }
-    const enhancer = new NnEnhancer(gl, ort ? ort.kind : 'gl', glEngine, ort, size, opts);
+    const enhancer = new NnEnhancer(gl, ort ? ort.kind : 'gl', glEngine, ort, size, opts, channels);
     enhancer.engineProbe = probe;
     return enhancer;
   }
@@ -160,8 +175,9 @@ export class NnEnhancer implements Enhancer {
             if (this.runAsync(`${eye}:${k}`, src, rect, vp, bg, outFbo)) shown = true;
             return;
           }
-          const input = this.glEngine.pool.acquire(3, rect.h, rect.w, this.glEngine.maxSize);
+          const input = this.glEngine.pool.acquire(this.inputChannels, rect.h, rect.w, this.glEngine.maxSize);
           this.passes.cropInto(src, rect, vp, bg, input);
+          this.keepCrop(input, rect);
           const out = this.glEngine.run(input);
           this.passes.compositeInto(outFbo, out, rect, vp);
           this.glEngine.pool.release(input);
@@ -203,9 +219,10 @@ export class NnEnhancer implements Enhancer {
       this.slots.set(key, slot);
     }
     if (!slot.busy) {
-      const input = e.pool.acquire(3, rect.h, rect.w, e.maxSize);
+      const input = e.pool.acquire(this.inputChannels, rect.h, rect.w, e.maxSize);
       this.passes.cropInto(src, rect, vp, bg, input);
       const data = e.read(input); // the cost of leaving WebGL
+      this.keepCrop(input, rect, data);
       e.pool.release(input);
       slot.busy = true;
       const s = slot,
@@ -234,6 +251,13 @@ export class NnEnhancer implements Enhancer {
     if (!slot.result) return false;
     this.passes.compositeInto(outFbo, slot.result, slot.rect, vp);
     return true;
+  }
+
+  /** With captureCrop set: keep this crop tensor (`data` when already read back) in lastCrop. */
+  private keepCrop(t: GlTensor, rect: Rect, data?: Float32Array): void {
+    if (!this.captureCrop) return;
+    this.captureCrop = false;
+    this.lastCrop = { c: t.c, h: t.h, w: t.w, rect, data: data ? data.slice() : this.glEngine.read(t) };
   }
 
   private peopleBoxes(cam: EnhanceFrame['views'][number]['camera'], vp: Rect): Rect[] {

@@ -131,8 +131,11 @@ function nodeLabel(node: Node): string {
   return node.name || node.outputs[0] || '';
 }
 
-/** Build the plan for an input of size H×W (the graph's fixed size must match when it has one). */
-export function planGraph(model: Model, height: number, width: number): Plan {
+/**
+ * Build the plan for an input of `channels` × H×W (3: RGB; 4: RGB + splat code, the model
+ * metadata's `input_channels`); the graph's fixed dimensions must match where it has them.
+ */
+export function planGraph(model: Model, height: number, width: number, channels = 3): Plan {
   const g: Graph = model.graph;
   const opset = model.opsets.get('') ?? 9;
   const values = new Map<string, Value>();
@@ -152,9 +155,15 @@ export function planGraph(model: Model, height: number, width: number): Plan {
   }
   const shape = inp.shape;
   if (shape) {
-    const want = [1, 3, height, width];
+    const want = [1, channels, height, width];
     if (shape.length !== 4)
       throw new UnsupportedOpError('graph', '', `input ${inp.name} has rank ${shape.length}, expected NCHW`);
+    if (typeof shape[1] === 'number' && shape[1] > 0 && shape[1] !== channels)
+      throw new UnsupportedOpError(
+        'graph',
+        '',
+        `input ${inp.name} has ${shape[1]} channels, not the ${channels} of the model's metadata (input_channels)`,
+      );
     shape.forEach((d, i) => {
       if (typeof d === 'number' && d > 0 && d !== want[i]) {
         throw new UnsupportedOpError('graph', '', `input ${inp.name} is fixed to [${shape}], not [${want}]`);
@@ -163,7 +172,7 @@ export function planGraph(model: Model, height: number, width: number): Plan {
   }
   let nextId = 0;
   const newAct = (c: number, h: number, w: number): Act => ({ id: nextId++, c, h, w });
-  const input = newAct(3, height, width);
+  const input = newAct(channels, height, width);
   values.set(inp.name, { kind: 'act', a: input });
   const steps: Step[] = [];
 

@@ -1,9 +1,10 @@
 /**
  * The enhancement pipeline's pieces: where to crop (pure geometry, unit-tested)
  * and the two GL passes around the network — crop (splat render target →
- * 3-channel float tensor, rows flipped to image order, outside the eye's
- * viewport filled with the background) and composite (tensor → the output
- * target, inside the crop ∩ viewport).
+ * float tensor, rows flipped to image order, outside the eye's viewport filled
+ * with the background: RGB for a 3-channel model, RGB + the splat code the splat
+ * pass wrote into alpha for a 4-channel one, code 0 outside) and composite
+ * (the output's first three channels → the output target, inside the crop ∩ viewport).
  */
 import { VERTEX } from './gl/shaders';
 import type { GlTensor } from './gl/tensor';
@@ -149,6 +150,16 @@ export function intersect(a: Rect, b: Rect): Rect | null {
 // GL passes
 // ---------------------------------------------------------------------------
 
+/**
+ * Whether a crop tensor of `channels` channels carries the splat code as channel 3 (4: model
+ * metadata `input_channels`, layout 'NCHW float32 RGBA [0,1], A = splat code'); a 3-channel
+ * crop is RGB with its 4th lane zero (tensor.ts keeps lanes past C at zero).
+ */
+export function cropHasCode(channels: number): boolean {
+  if (channels !== 3 && channels !== 4) throw new Error(`a crop tensor has 3 or 4 channels, not ${channels}`);
+  return channels === 4;
+}
+
 const CROP_FS = `#version 300 es
 precision highp float;
 precision highp int;
@@ -156,12 +167,14 @@ uniform highp sampler2D u_src;
 uniform ivec4 u_rect;     // crop in the source, GL pixels
 uniform ivec4 u_view;     // the eye's viewport
 uniform vec3 u_background;
+uniform float u_code;     // 1: channel 3 is the splat code (the source's alpha), 0: no 4th channel (kept 0)
 layout(location = 0) out vec4 o;
 void main() {
   ivec2 p = ivec2(gl_FragCoord.xy);          // tensor texel: row 0 = top of the crop
   ivec2 s = ivec2(u_rect.x + p.x, u_rect.y + u_rect.w - 1 - p.y);
   bool inside = s.x >= u_view.x && s.y >= u_view.y && s.x < u_view.x + u_view.z && s.y < u_view.y + u_view.w;
-  o = vec4(inside ? texelFetch(u_src, s, 0).rgb : u_background, 0.0);
+  // outside the eye's viewport: the background, no splat (code 0)
+  o = inside ? texelFetch(u_src, s, 0) * vec4(1.0, 1.0, 1.0, u_code) : vec4(u_background, 0.0);
 }`;
 
 const COMPOSITE_FS = `#version 300 es
@@ -196,7 +209,7 @@ export class CropPasses {
 
   constructor(private gl: WebGL2RenderingContext) {
     this.vao = gl.createVertexArray()!;
-    this.crop = this.link(CROP_FS, ['u_src', 'u_rect', 'u_view', 'u_background']);
+    this.crop = this.link(CROP_FS, ['u_src', 'u_rect', 'u_view', 'u_background', 'u_code']);
     this.composite = this.link(COMPOSITE_FS, ['u_net', 'u_rect']);
     this.copyP = this.link(COPY_FS, ['u_src']);
   }
@@ -241,7 +254,10 @@ export class CropPasses {
     this.gl.bindVertexArray(null);
   }
 
-  /** The crop `rect` of `src` (clipped to `view`) into `dst`, a 3-channel tensor of rect's size. */
+  /**
+   * The crop `rect` of `src` (clipped to `view`) into `dst`, a tensor of rect's size: RGB, and for
+   * a 4-channel `dst` the splat code (`src`'s alpha: shaders/splat.frag) as channel 3.
+   */
   cropInto(src: WebGLTexture, rect: Rect, view: Rect, background: [number, number, number], dst: GlTensor): void {
     const gl = this.gl,
       p = this.crop;
@@ -251,10 +267,11 @@ export class CropPasses {
     gl.uniform4i(p.loc.u_rect, rect.x, rect.y, rect.w, rect.h);
     gl.uniform4i(p.loc.u_view, view.x, view.y, view.w, view.h);
     gl.uniform3f(p.loc.u_background, ...background);
+    gl.uniform1f(p.loc.u_code, cropHasCode(dst.c) ? 1 : 0);
     this.end();
   }
 
-  /** The network output `net` (3+ channels, first group) into `fbo` over `rect` ∩ `view`. */
+  /** The network output `net` (3+ channels: the image is the first three, of the first group) into `fbo` over `rect` ∩ `view`. */
   compositeInto(fbo: WebGLFramebuffer | null, net: GlTensor, rect: Rect, view: Rect): void {
     const clip = intersect(rect, view);
     if (!clip) return;

@@ -2,8 +2,23 @@
  * BlobShadow: a soft dark disc on the floor under each person. Costs one
  * textured quad per person instead of a shadow-map pass per frame, which a
  * mobile GPU (Quest) cannot afford at 72-90 Hz in stereo.
+ *
+ * It darkens the colour only and leaves alpha alone: alpha is the splat code a network
+ * reads (shaders/splat.frag; 0 on the background, as render.py, which draws no shadow).
  */
-import { CanvasTexture, Mesh, MeshBasicMaterial, PlaneGeometry, type Texture } from 'three';
+import {
+  AddEquation,
+  CanvasTexture,
+  CustomBlending,
+  Mesh,
+  MeshBasicMaterial,
+  OneFactor,
+  OneMinusSrcAlphaFactor,
+  PlaneGeometry,
+  SrcAlphaFactor,
+  type Texture,
+  ZeroFactor,
+} from 'three';
 
 let shared: Texture | null = null;
 
@@ -30,7 +45,19 @@ export class BlobShadow extends Mesh {
   constructor(radius: number) {
     super(
       new PlaneGeometry(2 * radius, 2 * radius),
-      new MeshBasicMaterial({ map: blobTexture(), transparent: true, depthWrite: false }),
+      new MeshBasicMaterial({
+        map: blobTexture(),
+        transparent: true,
+        depthWrite: false,
+        // three's normal blending for the colour; the destination's alpha kept
+        blending: CustomBlending,
+        blendEquation: AddEquation,
+        blendSrc: SrcAlphaFactor,
+        blendDst: OneMinusSrcAlphaFactor,
+        blendEquationAlpha: AddEquation,
+        blendSrcAlpha: ZeroFactor,
+        blendDstAlpha: OneFactor,
+      }),
     );
     this.rotation.x = -Math.PI / 2;
     this.position.y = 0.002; // above the floor plane, no z-fighting

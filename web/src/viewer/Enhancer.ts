@@ -4,7 +4,9 @@
  * With an enhancer set (`viewer.setEnhancer(e)`) and enhancement on, each frame
  *   1. the viewer renders the splats into `frame.input` (a WebGLRenderTarget the
  *      size of the output: the canvas, or the whole XR framebuffer with both eyes
- *      side by side at `frame.views[i].viewport`), cleared to params.background;
+ *      side by side at `frame.views[i].viewport`), cleared to params.background
+ *      with alpha 0; alpha is the splat code (shaders/splat.frag: 1 at a point down to
+ *      CODE_EDGE = 0.6 at the splat's edge, 0 where no splat is), as render.py writes it;
  *   2. calls `enhancer.process(frame)`, which must write the final image into
  *      `frame.output` (same size) and return true, or return false to show the
  *      input unchanged this frame (e.g. still warming up);
@@ -29,7 +31,7 @@ export interface EnhanceView {
 
 export interface EnhanceFrame {
   renderer: WebGLRenderer;
-  /** the splat image (RGBA8, linear filtering off, depth attached) */
+  /** the splat image (RGBA8: RGB and the splat code in A; linear filtering off, depth attached) */
   input: WebGLRenderTarget;
   /** where the enhanced image goes (RGBA8, same size as input) */
   output: WebGLRenderTarget;

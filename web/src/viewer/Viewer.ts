@@ -265,6 +265,7 @@ export class Viewer {
     BlobShadow.drawn = 0;
     if (!enhancer) {
       r.render(this.scene, this.camera);
+      this.opaqueAlpha();
       this.lastDrawn = this.countDrawn();
       this.lastEnhanceMs = 0;
       r.info.autoReset = true;
@@ -275,8 +276,22 @@ export class Viewer {
     const targets = this.ensureTargets(size.x, size.y, enhancer);
     this.overlay.visible = false;
     r.setRenderTarget(targets.input);
+    // the network's input: alpha is the splat code (shaders/splat.frag), 0 where no splat is, so the
+    // target is cleared to the background with alpha 0 as render.py does (not premultiplied: three's
+    // own clear would scale the colour by that alpha) and three's auto-clear (alpha 1) is off
+    const [br, bgreen, bb] = this.params.background;
+    r.state.buffers.depth.setTest(true);
+    r.state.buffers.depth.setMask(true);
+    r.state.buffers.color.setMask(true);
+    r.state.buffers.color.setClear(br, bgreen, bb, 0, false);
     r.clear();
-    r.render(this.scene, this.camera);
+    const autoClearInput = r.autoClear;
+    r.autoClear = false;
+    try {
+      r.render(this.scene, this.camera);
+    } finally {
+      r.autoClear = autoClearInput;
+    }
     this.lastDrawn = this.countDrawn();
     const cam = xr ? (r.xr.getCamera() as ArrayCamera) : null;
     const views = cam
@@ -314,6 +329,25 @@ export class Viewer {
     r.render(this.overlay, this.camera);
     r.autoClear = autoClear;
     r.info.autoReset = true;
+  }
+
+  /**
+   * Alpha 1 over the bound framebuffer (colour untouched). The splat pass writes the splat code
+   * into alpha (shaders/splat.frag) and three's canvas has an alpha channel even with alpha: false
+   * (it clears alpha to 1, then draws), as has an XR layer: without this the page would show
+   * through the splats' edges. (With an enhancer the compositor writes alpha 1 itself.)
+   */
+  private opaqueAlpha() {
+    const r = this.renderer,
+      gl = r.getContext();
+    const scissor = gl.isEnabled(gl.SCISSOR_TEST);
+    if (scissor) gl.disable(gl.SCISSOR_TEST);
+    gl.colorMask(false, false, false, true);
+    r.state.buffers.color.setClear(0, 0, 0, 1, false);
+    r.clear(true, false, false);
+    gl.colorMask(true, true, true, true);
+    r.state.buffers.color.reset(); // three's cached mask and clear colour: issued again on next use
+    if (scissor) gl.enable(gl.SCISSOR_TEST);
   }
 
   /** splat quads are 2 triangles, points 1 point; blob shadows (2 triangles each) are not points */

@@ -222,6 +222,20 @@ export async function openViewer(opts: ViewerOptions = {}): Promise<ViewerHandle
   }
 }
 
+/**
+ * The first frame the network has enhanced: renders one (an ort engine starts its asynchronous
+ * run on it), waits until the enhancer has timed a run, and reads the next frame back.
+ */
+export async function enhancedPixels(v: ViewerHandle, timeout = 20_000): Promise<Pixels> {
+  await v.pixels();
+  await v.page.waitForFunction(
+    () => (window.pointlift.viewer.getEnhancer() as unknown as { msPerEye: number[] }).msPerEye[0] > 0,
+    null,
+    { timeout },
+  );
+  return v.pixels();
+}
+
 /** Pixels that differ from `bg` (RGB, 0-255) by more than `tol` in any channel. */
 export function foreground(p: Pixels, bg: [number, number, number] = [255, 255, 255], tol = 8) {
   let count = 0,

@@ -6,7 +6,15 @@
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { writePly } from '../../src/io/ply';
 import { mannequin } from '../../src/scene/mannequin';
-import { type Pixels, type ViewerHandle, cleanupTmp, foreground, openViewer, writeTmp } from './harness';
+import {
+  type Pixels,
+  type ViewerHandle,
+  cleanupTmp,
+  enhancedPixels,
+  foreground,
+  openViewer,
+  writeTmp,
+} from './harness';
 import { FIXTURES, fixtures } from './nn-helpers';
 
 interface Probe {
@@ -85,13 +93,7 @@ describe('engine=auto', () => {
     const off = await v.pixels();
     expect(foreground(off).count).toBeGreaterThan(200);
     await v.page.evaluate(() => window.pointlift.setEnhancement(true));
-    await v.pixels(); // an ort engine starts its asynchronous run on this frame
-    await v.page.waitForFunction(
-      () => (window.pointlift.viewer.getEnhancer() as unknown as { msPerEye: number[] }).msPerEye[0] > 0,
-      null,
-      { timeout: 20_000 },
-    );
-    const on = await v.pixels();
+    const on = await enhancedPixels(v); // after the network's first run
     expect(changedCount(on, off)).toBeGreaterThan(200);
     expect(v.errors).toEqual([]);
   });

@@ -1,7 +1,7 @@
 /**
  * The gl and ort-wasm engines against Python onnxruntime on fixed inputs, for
- * the real `fast` and `paper` networks (opset 17 and 9) and the op-coverage
- * networks of tests/fixtures/web_nn.py.
+ * the real `fast` and `paper` networks (opset 17 and 9; `fast_code` takes the splat
+ * code as a 4th input channel) and the op-coverage networks of tests/fixtures/web_nn.py.
  */
 import type { Page } from 'playwright-core';
 import type { ViteDevServer } from 'vite';
@@ -60,6 +60,7 @@ const CASES = [
   'ops_resize',
   'ops_resize_opset9',
   'ops_shuffle',
+  'fast_code', // 4 channels in (RGB + splat code) and out
 ];
 
 describe('gl engine matches onnxruntime', () => {
@@ -83,7 +84,7 @@ describe('gl engine with conv weights in uniform blocks', () => {
 });
 
 describe('ort-wasm engine matches onnxruntime', () => {
-  for (const name of ['fast', 'fast_coarse', 'paper']) {
+  for (const name of ['fast', 'fast_coarse', 'paper', 'fast_code']) {
     it(name, async () => {
       const r = await run(name, 'ort-wasm');
       console.log(`ort-wasm ${name}: max abs diff ${r.maxDiff.toExponential(2)}`);

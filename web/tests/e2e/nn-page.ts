@@ -4,6 +4,7 @@
  * reference output computed by Python onnxruntime. Used by nn-engines.e2e.test.ts
  * and bench/web_nn.py through `window.nnTest`.
  */
+import { inputChannelsOf, readMetadata } from '../../src/model/metadata';
 import { GlEngine } from '../../src/nn/gl/engine';
 import { decodeModel } from '../../src/nn/onnx';
 import { OrtEngine } from '../../src/nn/ort/engine';
@@ -36,6 +37,7 @@ function context(): WebGL2RenderingContext {
 async function makeRunner(
   engine: EngineName,
   model: Uint8Array,
+  c: number,
   h: number,
   w: number,
   profile = false,
@@ -46,12 +48,13 @@ async function makeRunner(
       precision: engine === 'gl16' ? 'float16' : 'float32',
       weights: engine === 'gl-ubo' ? 'uniform' : 'texture',
       profile,
+      inputChannels: c,
     });
     e.prepare(h, w);
     return {
       kind: e.kind,
       async run(x) {
-        const t = e.upload(x, 3, h, w);
+        const t = e.upload(x, c, h, w);
         const y = e.run(t);
         const out = e.read(y); // readPixels waits for the GPU
         e.pool.release(t);
@@ -61,11 +64,19 @@ async function makeRunner(
       profile: () => e.lastProfile,
     };
   }
-  const e = await OrtEngine.create(model, { backend: engine === 'ort-webgpu' ? 'webgpu' : 'wasm', warmup: null });
+  const e = await OrtEngine.create(model, {
+    backend: engine === 'ort-webgpu' ? 'webgpu' : 'wasm',
+    warmup: null,
+    inputChannels: c,
+  });
   return { kind: e.kind, run: async (x) => (await e.run(x, h, w)).data, dispose: () => e.dispose() };
 }
 
-/** Run a fixture case; returns the max/mean abs difference to the reference and the ms per run. */
+/**
+ * Run a fixture case; returns the max/mean abs difference to the reference and the ms per run.
+ * `shape` is the input's NCHW shape; without an input (benchmarks: a constant image) its channels
+ * are the model metadata's `input_channels`.
+ */
 async function runCase(
   modelUrl: string,
   inputUrl: string,
@@ -75,11 +86,12 @@ async function runCase(
   repeats = 1,
   profile = false,
 ): Promise<Record<string, unknown>> {
-  const [, , h, w] = shape;
   const model = await fetchBytes(modelUrl);
-  const x = inputUrl ? f32(await fetchBytes(inputUrl)) : new Float32Array(3 * h * w).fill(0.5);
+  const [, c] = inputUrl ? shape : [1, inputChannelsOf(readMetadata(model))];
+  const [, , h, w] = shape;
+  const x = inputUrl ? f32(await fetchBytes(inputUrl)) : new Float32Array(c * h * w).fill(0.5);
   const t0 = performance.now();
-  const runner = await makeRunner(engine, model, h, w, profile);
+  const runner = await makeRunner(engine, model, c, h, w, profile);
   let y = await runner.run(x); // first run: compiles shaders / kernels
   const loadMs = performance.now() - t0;
   const times: number[] = [];

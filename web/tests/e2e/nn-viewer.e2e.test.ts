@@ -1,9 +1,10 @@
 /**
  * Enhancement inside the real viewer (`pointlift view --model`, built web/dist):
  * the network changes exactly the centre tile, switches off live, runs in both
- * eyes of an emulated Quest 3 session, and a model the gl engine cannot run gives
- * a message while the viewer keeps rendering splats (a corrupt file never reaches it:
- * `pointlift view` refuses it).
+ * eyes of an emulated Quest 3 session, a 4-channel model (RGB + the splat code in
+ * alpha) is fed the code exactly as the splat pass writes it, and a model the gl engine
+ * cannot run gives a message while the viewer keeps rendering splats (a corrupt file
+ * never reaches it: `pointlift view` refuses it).
  */
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { writePly } from '../../src/io/ply';
@@ -13,6 +14,7 @@ import {
   type ViewerHandle,
   cleanupTmp,
   decodePixels,
+  enhancedPixels,
   foreground,
   openViewer,
   startServer,
@@ -135,13 +137,7 @@ describe('enhancement in the viewer with onnxruntime-web (wasm)', () => {
     await v.page.evaluate(() => window.pointlift.setEnhancement(false));
     const off = await v.pixels();
     await v.page.evaluate(() => window.pointlift.setEnhancement(true));
-    await v.pixels(); // starts a run on this frame's crop
-    await v.page.waitForFunction(
-      () => (window.pointlift.viewer.getEnhancer() as unknown as { msPerEye: number[] }).msPerEye[0] > 0,
-      null,
-      { timeout: 30_000 },
-    );
-    const on = await v.pixels();
+    const on = await enhancedPixels(v, 30_000); // after the network's first run
     const d = changed(on, off, 2, { x0: 32, x1: 96, y0: 32, y1: 96 });
     expect(d.inside).toBeGreaterThan(200);
     expect(d.outside).toBe(0);
@@ -203,6 +199,124 @@ describe('enhancement in an emulated VR session', () => {
     expect(v.errors).toEqual([]);
   });
 });
+
+interface Crop {
+  c: number;
+  h: number;
+  w: number;
+  rect: { x: number; y: number; w: number; h: number };
+  data: number[];
+}
+
+/** The next crop tensor the network is fed (the enhancer's test hook), as plain numbers. */
+async function nextCrop(v: ViewerHandle): Promise<Crop> {
+  await v.page.evaluate(() => {
+    const e = window.pointlift.viewer.getEnhancer() as unknown as { captureCrop: boolean; lastCrop: unknown };
+    e.lastCrop = null;
+    e.captureCrop = true;
+  });
+  await v.pixels(); // a frame; an ort engine busy with an earlier run takes the crop a frame later
+  await v.page.waitForFunction(
+    () => (window.pointlift.viewer.getEnhancer() as unknown as { lastCrop: unknown }).lastCrop !== null,
+    null,
+    { timeout: 20_000 },
+  );
+  return v.page.evaluate(() => {
+    const c = (window.pointlift.viewer.getEnhancer() as unknown as { lastCrop: Crop & { data: Float32Array } })
+      .lastCrop;
+    return { ...c, data: Array.from(c.data) };
+  });
+}
+
+// 4 channels in: RGB + the splat code (shaders/splat.frag: 1 at a point down to CODE_EDGE = 0.6 at the
+// splat's edge, 0 where no splat is); 4 out, of which the viewer shows the first three
+for (const engine of ['gl', 'auto'] as const) {
+  describe(`a 4-channel model (RGB + splat code), engine=${engine}`, () => {
+    let v: ViewerHandle;
+    beforeAll(async () => {
+      v = await openViewer({
+        assets: [ply],
+        model: model('fast_code.onnx'),
+        query: { size: '128x128', shadows: '0', ...(engine === 'gl' ? { engine } : {}) },
+      });
+      await v.page.evaluate((c) => window.pointlift.setCamera(c), CAMERA);
+    });
+    afterAll(async () => {
+      await v?.close();
+    });
+
+    it('feeds the network the splat code as channel 3, 0 on the background, and shows the first three channels', async () => {
+      const info = await v.page.evaluate(() => {
+        const e = window.pointlift.viewer.getEnhancer() as unknown as {
+          name: string;
+          inputChannels: number;
+          engineProbe: { candidates: { engine: string; firstMs: number | null; note?: string }[] } | null;
+        } | null;
+        return e && { name: e.name, inputChannels: e.inputChannels, probe: e.engineProbe };
+      });
+      expect(info, (await v.page.evaluate(() => window.pointlift.state())).errors.join('\n')).not.toBeNull();
+      expect(info!.inputChannels).toBe(4);
+      if (engine === 'gl') expect(info!.name).toMatch(/ \(gl\)$/);
+      else for (const c of info!.probe!.candidates) expect(c.firstMs, `${c.engine}: ${c.note}`).not.toBeNull();
+
+      await v.page.evaluate(() => window.pointlift.setEnhancement(false));
+      const off = await v.pixels(); // the splats as the user sees them
+      await v.page.evaluate(() => window.pointlift.setEnhancement(true));
+      expect(foreground(off).count).toBeGreaterThan(200);
+      for (let o = 3; o < off.data.length; o += 4) expect(off.data[o]).toBe(255); // the canvas stays opaque
+
+      const crop = await nextCrop(v);
+      expect([crop.c, crop.h, crop.w]).toEqual([4, 64, 64]);
+      const n = crop.h * crop.w;
+      const bg = (await v.page.evaluate(() => window.pointlift.getParams().background)) as number[];
+      const bg255 = bg.map((c) => Math.round(c * 255));
+      let background = 0,
+        covered = 0,
+        worstRgb = 0;
+      const codes = new Set<number>();
+      for (let py = 0; py < crop.h; py++) {
+        for (let px = 0; px < crop.w; px++) {
+          const i = py * crop.w + px;
+          const a = crop.data[3 * n + i];
+          const rgb = [0, 1, 2].map((k) => crop.data[k * n + i]);
+          // the same pixel of the frame the user sees (row 0 = top; the crop's rect is in GL pixels)
+          const o = 4 * ((off.height - crop.rect.y - crop.rect.h + py) * off.width + crop.rect.x + px);
+          const shown = [off.data[o], off.data[o + 1], off.data[o + 2]];
+          worstRgb = Math.max(worstRgb, ...rgb.map((c, k) => Math.abs(c * 255 - shown[k])));
+          if (a === 0) {
+            background++;
+            expect(
+              rgb.map((c) => Math.round(c * 255)),
+              `background at ${px},${py}`,
+            ).toEqual(bg255);
+          } else {
+            covered++;
+            codes.add(a);
+            expect(a, `code at ${px},${py}`).toBeGreaterThanOrEqual(0.6 - 1e-3);
+            expect(a).toBeLessThanOrEqual(1);
+          }
+          // a pixel that shows a splat is covered
+          if (shown.some((c, k) => Math.abs(c - bg255[k]) > 2)) expect(a, `splat at ${px},${py}`).toBeGreaterThan(0);
+        }
+      }
+      console.log(
+        `engine=${engine}: crop ${background} background px (code 0), ${covered} splat px, ${codes.size} distinct codes`,
+      );
+      expect(background).toBeGreaterThan(200);
+      expect(covered).toBeGreaterThan(200);
+      expect(codes.size).toBeGreaterThan(3); // the code varies across a splat: not a mask
+      expect(worstRgb).toBeLessThanOrEqual(1); // the crop's RGB is the splat image the user sees
+
+      // the network's image (its first three of four channels) replaces exactly the centre tile
+      const on = await enhancedPixels(v); // after the network's first run
+      const d = changed(on, off, 2, { x0: 32, x1: 96, y0: 32, y1: 96 });
+      expect(d.inside).toBeGreaterThan(200);
+      expect(d.outside).toBe(0);
+      for (let o = 3; o < on.data.length; o += 4) expect(on.data[o]).toBe(255);
+      expect(v.errors).toEqual([]);
+    });
+  });
+}
 
 describe('models the viewer cannot enhance with', () => {
   // engine=gl: with auto, ort would run the op gl lacks

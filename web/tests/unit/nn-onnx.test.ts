@@ -9,7 +9,7 @@ import { resolve } from 'node:path';
 import { beforeAll, describe, expect, it } from 'vitest';
 import { UnsupportedOpError, planGraph } from '../../src/nn/graph';
 import { OnnxError, decodeModel, readMetadataProps } from '../../src/nn/onnx';
-import { readMetadata } from '../../src/model/metadata';
+import { LAYOUTS, inputChannelsOf, readMetadata } from '../../src/model/metadata';
 import { FIXTURES, type Index, fixtures } from '../e2e/nn-helpers';
 
 let index: Index;
@@ -63,7 +63,7 @@ describe('decodeModel on Python-written models', () => {
       expect(params, c.name).toBe(c.params);
       const input = m.graph.inputs.find((i) => !m.graph.initializers.has(i.name))!;
       expect(input.shape?.length).toBe(4);
-      expect(input.shape?.[1]).toBe(3);
+      expect(input.shape?.[1], c.name).toBe(c.inputShape[1]);
     }
   });
 
@@ -75,7 +75,17 @@ describe('decodeModel on Python-written models', () => {
     expect(meta.stride).toBe(Number(fast.metadata['pointlift.stride']));
     expect(meta.splat).toEqual(JSON.parse(fast.metadata['pointlift.splat']));
     expect(meta.layout).toBe('NCHW float32 RGB [0,1]');
+    expect(meta.input_channels).toBe(3);
     expect(Object.fromEntries(readMetadataProps(file(fast.onnx)))).toEqual(fast.metadata);
+  });
+
+  it('reads a 4-channel model’s input_channels and layout (RGB + splat code)', () => {
+    const code = index.cases.find((c) => c.name === 'fast_code')!;
+    const meta = readMetadata(file(code.onnx));
+    expect(meta.input_channels).toBe(4);
+    expect(meta.layout).toBe(LAYOUTS[4]);
+    expect(inputChannelsOf(meta)).toBe(4);
+    expect(code.inputShape[1]).toBe(4);
   });
 });
 
@@ -173,6 +183,14 @@ describe('planGraph', () => {
       .map((s) => `${s.op}:${(s as { mode: string }).mode}`)
       .sort();
     expect(modes).toEqual(['depthToSpace:CRD', 'depthToSpace:DCR', 'spaceToDepth:CRD', 'spaceToDepth:DCR']);
+  });
+
+  it('plans a 4-channel model (RGB + splat code) for 4 input channels, refuses it for 3', () => {
+    const m = decodeModel(file('fast_code.onnx'));
+    const plan = planGraph(m, 64, 64, 4);
+    expect([plan.input.c, plan.output.c]).toEqual([4, 4]); // `fast` keeps its input's layout
+    expect(() => planGraph(m, 64, 64)).toThrow(/has 4 channels, not the 3/);
+    expect(() => planGraph(decodeModel(file('fast.onnx')), 64, 64, 4)).toThrow(/has 3 channels, not the 4/);
   });
 
   it('names the unsupported op and its node', () => {

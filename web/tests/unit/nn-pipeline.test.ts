@@ -3,7 +3,7 @@ import { Matrix4, PerspectiveCamera, Vector3 } from 'three';
 import { describe, expect, it } from 'vitest';
 import { layoutFor, packNCHW, unpackNCHW } from '../../src/nn/gl/tensor';
 import { optionsFromUrl } from '../../src/nn/index';
-import { cropRects, intersect, principalPoint, screenBox } from '../../src/nn/pipeline';
+import { cropHasCode, cropRects, intersect, principalPoint, screenBox } from '../../src/nn/pipeline';
 
 const vp = { x: 0, y: 0, w: 1600, h: 1600 };
 const free = { tile: 720, fixed: false, stride: 8 };
@@ -112,5 +112,13 @@ describe('optionsFromUrl', () => {
       precision: 'float16',
     });
     expect(optionsFromUrl('?engine=cuda&crop=nope')).toEqual({});
+  });
+});
+
+describe('cropHasCode', () => {
+  it('a 4-channel crop carries the splat code as channel 3, a 3-channel one is RGB; nothing else', () => {
+    expect(cropHasCode(4)).toBe(true);
+    expect(cropHasCode(3)).toBe(false);
+    for (const c of [0, 1, 2, 5, 8]) expect(() => cropHasCode(c)).toThrow(/3 or 4 channels, not/);
   });
 });

@@ -36,6 +36,8 @@ export interface GlEngineOptions {
   weights?: 'uniform' | 'texture';
   /** time every pass (a read-back after each; slow) into GlEngine.lastProfile */
   profile?: boolean;
+  /** channels of the network's input: 3 (RGB, default) or 4 (RGB + splat code; model metadata `input_channels`) */
+  inputChannels?: number;
 }
 
 interface Pass {
@@ -83,6 +85,8 @@ export class GlEngine {
   readonly useUbo: boolean;
   /** with opts.profile: ms per pass label (op) summed over the last run */
   lastProfile: Record<string, number> = {};
+  /** channels of the input tensor run() takes (the output has its own: the image is its first three) */
+  readonly inputChannels: number;
 
   constructor(
     readonly gl: WebGL2RenderingContext,
@@ -96,6 +100,7 @@ export class GlEngine {
     this.vs = this.shader(gl.VERTEX_SHADER, VERTEX);
     this.maxUniformBlock = gl.getParameter(gl.MAX_UNIFORM_BLOCK_SIZE);
     this.useUbo = opts.weights === 'uniform';
+    this.inputChannels = opts.inputChannels ?? 3;
   }
 
   /** Compile (or fetch) the plan for an H×W input; throws UnsupportedOpError for ops it cannot run. */
@@ -104,11 +109,13 @@ export class GlEngine {
   }
 
   /**
-   * Run the network on `input` (3 channels, NCHW layout of tensor.ts). The
+   * Run the network on `input` (`inputChannels` channels, NCHW layout of tensor.ts). The
    * returned tensor stays valid until the next run().
    */
   run(input: GlTensor): GlTensor {
     const gl = this.gl;
+    if (input.c !== this.inputChannels)
+      throw new Error(`the network takes ${this.inputChannels} input channels, not ${input.c}`);
     const cp = this.compiled(input.h, input.w);
     if (this.lastOutput) {
       this.pool.release(this.lastOutput);
@@ -238,7 +245,7 @@ export class GlEngine {
     const key = `${h}x${w}`;
     let cp = this.plans.get(key);
     if (!cp) {
-      cp = this.compile(planGraph(this.model, h, w));
+      cp = this.compile(planGraph(this.model, h, w, this.inputChannels));
       this.plans.set(key, cp);
     }
     return cp;

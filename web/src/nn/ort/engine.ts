@@ -20,6 +20,8 @@ export interface OrtEngineOptions {
   wasmPaths?: string;
   /** input size to warm up with (the first run compiles kernels) */
   warmup?: [number, number] | null;
+  /** channels of the network's input: 3 (RGB, default) or 4 (RGB + splat code; model metadata `input_channels`) */
+  inputChannels?: number;
 }
 
 let ortModule: Promise<typeof OrtTypes> | null = null;
@@ -54,6 +56,8 @@ export class OrtEngine {
     private session: OrtTypes.InferenceSession,
     readonly inputName: string,
     readonly outputName: string,
+    /** channels of the input run() takes; the output's first three are the image */
+    readonly inputChannels: number,
   ) {}
 
   static async create(bytes: Uint8Array, opts: OrtEngineOptions = {}): Promise<OrtEngine> {
@@ -72,14 +76,24 @@ export class OrtEngine {
       session,
       session.inputNames[0],
       session.outputNames[0],
+      opts.inputChannels ?? 3,
     );
-    if (opts.warmup)
-      await engine.run(new Float32Array(3 * opts.warmup[0] * opts.warmup[1]), opts.warmup[0], opts.warmup[1]);
+    if (opts.warmup) {
+      const [h, w] = opts.warmup;
+      await engine.run(new Float32Array(engine.inputChannels * h * w), h, w);
+    }
     return engine;
   }
 
-  /** Run on an NCHW float image (batch 1, 3 channels); resolves to the NCHW output. Runs queue up. */
+  /**
+   * Run on an NCHW float image (batch 1, `inputChannels` channels); resolves to the NCHW output
+   * (`c` channels: the image is the first three). Runs queue up.
+   */
   run(input: Float32Array, h: number, w: number): Promise<{ data: Float32Array; c: number; h: number; w: number }> {
+    if (input.length !== this.inputChannels * h * w)
+      return Promise.reject(
+        new Error(`the input has ${input.length} values, not ${this.inputChannels}×${h}×${w} (input channels × H × W)`),
+      );
     const next = this.queue.then(() => this.runNow(input, h, w));
     this.queue = next.catch(() => undefined);
     return next;
@@ -91,13 +105,14 @@ export class OrtEngine {
     w: number,
   ): Promise<{ data: Float32Array; c: number; h: number; w: number }> {
     const ort = this.ort;
-    const feeds = { [this.inputName]: new ort.Tensor('float32', input, [1, 3, h, w]) };
+    const feeds = { [this.inputName]: new ort.Tensor('float32', input, [1, this.inputChannels, h, w]) };
     const result = await this.session.run(feeds);
     const out = result[this.outputName];
     try {
       // gpu-buffer outputs are downloaded here; cpu outputs return their array
       const data = (await out.getData()) as Float32Array;
       const [, c, oh, ow] = out.dims as number[];
+      if (!(c >= 3)) throw new Error(`the network outputs ${c} channels; the image is its first three`);
       return { data, c, h: oh, w: ow };
     } finally {
       out.dispose();
