@@ -6,8 +6,7 @@ tell where inside a patch its point lies, nor a white patch from the white backg
 pass writes that into alpha (shaders/splat.frag: 1 at the point, 0.6 at the splat's edge, 0 where
 nothing is drawn); the code design reads it as a fourth channel (``FastNet(in_ch=4, hidden=44)``:
 the code in the 1/8 embedding and in the per-cell MLP; its MLP narrowed from 64 to 44 units to
-stay within 0.8 GMAC at 720²; a third row keeps 64 units, over the budget, to show what the code
-alone buys). The designs train for the same budget from the same start (the
+stay within 0.8 GMAC at 720²). Both designs train for the same budget from the same start (the
 shipped default model; ``FastNet.adopt`` gives the code design that model's weights, the code's
 at zero, the MLP's 44 strongest units, which costs it a little at the start) on the same pairs,
 seed and crops, and are scored by `pointlift eval` on held-out people (`_variants.py`).
@@ -26,7 +25,6 @@ from _variants import REPO, train_designs
 DESIGNS = {  # label -> (run name, FastNet keywords)
     "RGB": ("rgb", {}),  # the default design
     "RGB + splat code": ("code", {"in_ch": 4, "hidden": 44}),
-    "RGB + splat code, MLP of 64": ("code64", {"in_ch": 4, "hidden": 64}),  # over the budget: the code alone
 }
 
 

@@ -30,6 +30,9 @@ SEED=${SEED:-0}
 # lighting switch; every camera a pair of frames 0.25-2 degrees apart for the temporal loss
 VARY=${VARY:---points-range 10000,300000 --estimated-normals 0.3 --noise 0.3 --lit 0.2 --pair-step 2}
 TEMPORAL=${TEMPORAL:-0.5}
+# the fast net's design: FastNet keywords as JSON without spaces, empty for the default design;
+# '{"in_ch":4,"hidden":44}' reads the splat code as a fourth input channel (bench/code.py)
+ARCH_KWARGS=${ARCH_KWARGS:-}
 # weights to start from: a model of the same arch (the previous default) or none
 INIT=${INIT-models/default/model.onnx}
 WALKER=${WALKER:-$HUMANS/animated/cesiumman/CesiumMan.glb}
@@ -85,6 +88,7 @@ T1=$(date +%s)
 
 # 2. train (resumes an existing run); starts from INIT's weights when given
 TRAIN_ARGS="$DATA --out $RUN --arch fast --loss $LOSS --steps $STEPS --batch $BATCH --crop $CROP --lr $LR --val-subjects $VAL_SUBJECTS --monitor-subjects $TEST_SUBJECTS --temporal $TEMPORAL --save-every $SAVE_EVERY --seed $SEED"
+[ -n "$ARCH_KWARGS" ] && TRAIN_ARGS="$TRAIN_ARGS --arch-kwargs $ARCH_KWARGS"
 [ -n "$INIT" ] && TRAIN_ARGS="$TRAIN_ARGS --init $INIT"
 [ -f "$RUN/last.pt" ] && TRAIN_ARGS="$TRAIN_ARGS --resume"
 if [ "${NPROC:-1}" -gt 1 ]; then
@@ -122,6 +126,8 @@ from pointlift.data.manifest import Manifest
 e = os.environ
 run, out = Path(e["RUN"]), Path(e["OUT"])
 info = json.loads((run / "run.json").read_text())
+from pointlift.model_meta import read_metadata
+layout = read_metadata(out / "model.onnx")["layout"]
 man = Manifest.load(e["DATA"] + ".trainval")
 ev = json.loads((run / "eval.json").read_text())
 
@@ -191,7 +197,7 @@ if log and info.get("monitor_baseline"):
 
 card = f"""# pointlift default model (`model.onnx`)
 
-Architecture **{info['arch']}** ({info['params']:,} parameters, stride {info.get('stride', 8)}), input/output NCHW float32 RGB in [0, 1],
+Architecture **{info['arch']}** ({info['params']:,} parameters, stride {info.get('stride', 8)}), input {layout}, output RGB in [0, 1],
 trained by `pointlift train` on splat/target pairs rendered by `pointlift generate` with the project's splat shader,
 under the conditions the viewer meets: any density from 10 k to 300 k points, estimated or true normals,
 depth-sensor noise, lighting on or off, and pairs of nearby frames for a temporal loss.

@@ -40,7 +40,7 @@ PACK = (
 
 def script_default(var: str) -> str:
     """A default of scripts/train_default.sh (its people and loss are the one definition)."""
-    m = re.search(rf"^{var}=\$\{{{var}:-([^}}]*)\}}", SCRIPT.read_text(), re.MULTILINE)
+    m = re.search(rf"^{var}=\$\{{{var}:-(.*)\}}\s*$", SCRIPT.read_text(), re.MULTILINE)  # JSON may hold braces
     if not m:
         raise RuntimeError(f"{SCRIPT.name} has no {var} default")
     return m.group(1)
@@ -186,6 +186,7 @@ def main(argv=None) -> int:
             0,
             "--no-progress",
         ]
+        + (["--arch-kwargs", script_default("ARCH_KWARGS")] if script_default("ARCH_KWARGS") else [])
         + (["--resume"] if resumed_from is not None else [])
         + (["--device", "cpu", "--workers", "0"] if st.dry else [])
     )
