@@ -33,9 +33,12 @@ PERSON_BIAS = 0.85
 
 
 def _read_png(path: str | os.PathLike[str], mode: str, what: str) -> np.ndarray:
-    """A PNG as a uint8 array in Pillow ``mode``, or a one-line error naming the file."""
+    """A PNG as a uint8 array in Pillow ``mode``, or a one-line error naming the file. For
+    ``RGBA`` the file must have alpha of its own (converting would invent an opaque one)."""
     try:
         with Image.open(path) as im:
+            if mode == "RGBA" and not (im.mode in ("RGBA", "LA") or "transparency" in im.info):
+                raise fail(path, "has no alpha, the splat code a 4-channel model reads (regenerate the dataset)")
             return np.array(im.convert(mode), dtype=np.uint8)
     except (OSError, ValueError) as exc:
         raise fail(path, f"cannot read {what} ({exc})") from None
@@ -43,19 +46,14 @@ def _read_png(path: str | os.PathLike[str], mode: str, what: str) -> np.ndarray:
 
 def load_rgb(path: str | os.PathLike[str]) -> torch.Tensor:
     """PNG -> float32 CHW RGB in [0, 1]."""
-    return torch.from_numpy(_read_png(path, "RGB", "image")).permute(2, 0, 1).float().div_(255.0)
+    return load_input(path, 3)
 
 
 def load_input(path: str | os.PathLike[str], channels: int = 3) -> torch.Tensor:
     """Input PNG -> float32 CHW in [0, 1]: RGB, or (``channels=4``) RGB and the splat code its
-    alpha holds (see model_meta.LAYOUTS); an input without alpha cannot give the code."""
-    if channels == 3:
-        return load_rgb(path)
-    with Image.open(path) as im:
-        has_alpha = im.mode in ("RGBA", "LA") or "transparency" in im.info
-    if not has_alpha:
-        raise fail(path, "has no alpha, the splat code a 4-channel model reads (regenerate the dataset)")
-    return torch.from_numpy(_read_png(path, "RGBA", "image")).permute(2, 0, 1).float().div_(255.0)
+    alpha holds (see model_meta.LAYOUTS)."""
+    mode = "RGB" if channels == 3 else "RGBA"
+    return torch.from_numpy(_read_png(path, mode, "image")).permute(2, 0, 1).float().div_(255.0)
 
 
 def load_mask(path: str | os.PathLike[str]) -> torch.Tensor:

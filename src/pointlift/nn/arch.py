@@ -347,7 +347,7 @@ def in_channels(model: nn.Module) -> int:
 
 def rgb_of(y: torch.Tensor) -> torch.Tensor:
     """The image of a network's output (its first three channels)."""
-    return y if y.shape[1] == 3 else y[:, :3]
+    return y[:, :3]
 
 
 # --- factory and counters ---------------------------------------------------
