@@ -105,9 +105,9 @@ def train_and_score(prefix: str, work: Path, variants: list[tuple[str, list[str]
     return rows, context
 
 
-def train_designs(prefix: str, work: Path, designs: dict[str, tuple[str, dict]]) -> tuple[list[dict], dict]:
-    """The fast net's design ablations (``context.py``, ``code.py``): each design ``label ->
-    (run name, FastNet keywords)`` trained by ``train_and_score`` with the same flags (batch 8,
+def train_designs(prefix: str, work: Path, designs: dict[str, tuple]) -> tuple[list[dict], dict]:
+    """The fast net's design ablations (``context.py``, ``code.py``, ``loss.py``): each design ``label ->
+    (run name, FastNet keywords, *extra train flags)`` trained by ``train_and_score`` with the same flags (batch 8,
     lr 5e-4, temporal weight 0.5, from the shipped default model); rows gain the design's GMAC at
     720² and parameters. ``{prefix}_STEPS`` (default 900), ``{prefix}_VAL`` / ``{prefix}_MONITOR``."""
     from pointlift.nn.arch import build, count_macs, count_params
@@ -118,9 +118,9 @@ def train_designs(prefix: str, work: Path, designs: dict[str, tuple[str, dict]])
     for flag, env in (("--val-subjects", "VAL"), ("--monitor-subjects", "MONITOR")):
         if os.environ.get(f"{prefix}_{env}"):
             base += [flag, os.environ[f"{prefix}_{env}"]]
-    variants = [(name, ["--arch-kwargs", json.dumps(kw)]) for name, kw in designs.values()]
+    variants = [(name, ["--arch-kwargs", json.dumps(kw), *extra]) for name, kw, *extra in designs.values()]
     rows, ctx = train_and_score(prefix, work, variants, steps, base)
-    for row, (label, (_, kw)) in zip(rows, designs.items()):
+    for row, (label, (_, kw, *_extra)) in zip(rows, designs.items()):
         net = build("fast", **kw)
         row["variant"] = label
         row["GMAC 720²"] = round(count_macs(net) / 1e9, 3)
