@@ -1,7 +1,7 @@
 """Structure-loss ablation: what a 1-SSIM term in the training loss buys in 1-SSIM and costs in ST-LPIPS.
 
 At 10 k points the input is a mosaic of flat squares tens of pixels wide. Blurring the covered
-pixels alone (a fixed filter, no network) scores 1-SSIM 0.90x the input at 10 k but ST-LPIPS
+pixels alone (a fixed filter, no network) scores 1-SSIM 0.91x the input at 10 k but ST-LPIPS
 1.13x: structure and perception pull apart there, and the default loss (ST-LPIPS + L1) chooses
 perception, keeping the blocks (its 1-SSIM stays at ~0.98x). (The blur: a 3 px Gaussian over the
 covered pixels, weighted by coverage, on the 48 views at 10 k of the density set, measured once.) This ablation weighs a 1-SSIM term

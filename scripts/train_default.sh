@@ -24,7 +24,7 @@ WORK=${WORK:-.cache/train_default}
 VAL_SUBJECTS=${VAL_SUBJECTS:-f_middleage_african_tall,m_middleage_caucasian_lean,anny_m_old_asian_heavy}
 TEST_SUBJECTS=${TEST_SUBJECTS:-m_young_caucasian_tall,f_young_african_curvy,anny_m_young_african_muscular}
 # a 1-SSIM term beside the perceptual loss: 900 steps of it from the shipped model lower 1-SSIM by 2-4 %
-# of the input's at every density and orbit flicker by 0.015-0.02, for 0.005-0.016 of ST-LPIPS (bench/loss.py)
+# of the input's at every density and orbit flicker by 0.014-0.02, for 0.005-0.016 of ST-LPIPS (bench/loss.py)
 LOSS=${LOSS:-stlpips_alex+l1:1+ssim:1}
 SEED=${SEED:-0}
 # the conditions the viewer meets, per view (data/variation.py): any density from 10 k to 300 k
