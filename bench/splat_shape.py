@@ -25,6 +25,8 @@ import numpy as np
 
 from _variants import QUICK, REPO, _path, pl
 
+from pointlift.evaluate import density_key
+
 PEOPLE = ["m_young_caucasian_tall", "f_young_african_curvy", "anny_m_young_african_muscular"]
 LEVELS = [10_000, 30_000, 100_000, 300_000]
 VARIANTS = {  # name -> SplatParams fields over the defaults
@@ -54,6 +56,7 @@ def _score(folder: Path, oracle: bool = False) -> dict[int, dict[str, float]]:
 
     from pointlift.data.dataset import PairDataset
     from pointlift.nn import metrics
+    from pointlift.splat.fit import coverage_spill
 
     fns = {n: metrics.get(n) for n in METRICS}
     pairs = PairDataset(folder, None, channels=4)
@@ -70,9 +73,9 @@ def _score(folder: Path, oracle: bool = False) -> dict[int, dict[str, float]]:
             r = per.setdefault(view.points, {k: [] for k in [*METRICS, "holes", "spill"]})
             for n, fn in fns.items():
                 r[n].append(float(fn(rgb, y)[0]))
-            area = float(person.sum())
-            r["holes"].append(float((person & ~covered).sum()) / area)
-            r["spill"].append(float((covered & ~person).sum()) / area)
+            coverage, spill = coverage_spill(covered[0, 0].numpy(), person[0, 0].numpy())
+            r["holes"].append(1.0 - coverage)
+            r["spill"].append(spill)
     return {p: {k: float(np.mean(v)) for k, v in r.items()} for p, r in per.items()}
 
 
@@ -87,13 +90,13 @@ def run() -> dict:
         row: dict = {"input drawn as": name}
         for metric, label in (("ssim", "1-SSIM"), ("stlpips_alex", "ST-LPIPS"), ("l1", "L1")):
             for p in LEVELS:
-                row[f"{label} {p // 1000}k ×default"] = round(by_level[p][metric] / scores[default][p][metric], 3)
+                row[f"{label} {density_key(p)} ×default"] = round(by_level[p][metric] / scores[default][p][metric], 3)
         rows.append(row)
         absolute.append(
             {"input drawn as": name}
-            | {f"holes {p // 1000}k %": round(100 * by_level[p]["holes"], 2) for p in LEVELS}
-            | {f"spill {p // 1000}k %": round(100 * by_level[p]["spill"], 1) for p in LEVELS}
-            | {f"1-SSIM {p // 1000}k": round(by_level[p]["ssim"], 4) for p in LEVELS}
+            | {f"holes {density_key(p)} %": round(100 * by_level[p]["holes"], 2) for p in LEVELS}
+            | {f"spill {density_key(p)} %": round(100 * by_level[p]["spill"], 1) for p in LEVELS}
+            | {f"1-SSIM {density_key(p)}": round(by_level[p]["ssim"], 4) for p in LEVELS}
         )
     n_views = len(json.loads((folders[default] / "manifest.json").read_text())["views"])
     return {
