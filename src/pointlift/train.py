@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import gc
 import json
 import math
 import os
@@ -328,12 +329,19 @@ def train(cfg: TrainConfig, resume: bool = False, stop_at: int | None = None) ->
         if device.type == "cuda":
             torch.cuda.set_device(device)
         dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
+    trainer = None
     try:
-        return Trainer(cfg, run, device, rank, world, resume, stop_at).run()
+        trainer = Trainer(cfg, run, device, rank, world, resume, stop_at)
+        info = trainer.run()
+        if distributed:
+            dist.barrier()  # the other ranks wait for the main one's last save: all leave together
+        return info
     finally:
         if distributed:
-            import torch.distributed as dist
-
+            # Free the DDP wrapper (it holds the process group) while the interpreter is alive:
+            # a gloo group destroyed during interpreter shutdown aborts with a joinable thread.
+            del trainer
+            gc.collect()
             dist.destroy_process_group()
 
 
