@@ -35,6 +35,10 @@ TEMPORAL=${TEMPORAL:-0.5}
 # the fast net's design: FastNet keywords as JSON without spaces, empty for the default design;
 # '{"in_ch":4,"hidden":44}' reads the splat code as a fourth input channel (bench/code.py)
 ARCH_KWARGS=${ARCH_KWARGS:-}
+# the splat pass's parameters over the SplatParams defaults (a JSON file or a model), empty for the
+# defaults; the model's metadata carries them to the viewer
+SPLAT=${SPLAT:-}
+SPLAT_ARG=${SPLAT:+--splat $SPLAT}
 # weights to start from: a model of the same arch (the previous default) or none
 INIT=${INIT-models/default/model.onnx}
 WALKER=${WALKER:-$HUMANS/animated/cesiumman/CesiumMan.glb}
@@ -69,7 +73,7 @@ run() { echo "+ $*"; "$@"; }
 
 # 1. pairs (resumes; byte-identical for the same arguments); the test people are in them only to
 #    be monitored during training (never trained on, never used for a choice)
-GEN="$PL generate $SUBJECTS --out $DATA --views-per-depth $VIEWS --size $SIZE --seed $SEED --workers ${GEN_WORKERS:-1} $VARY"
+GEN="$PL generate $SUBJECTS --out $DATA --views-per-depth $VIEWS --size $SIZE --seed $SEED --workers ${GEN_WORKERS:-1} $VARY $SPLAT_ARG"
 run $GEN
 # split by person: DATA.trainval (training + validation people) and DATA.test (test people);
 # both are manifests over the same PNGs (symlinked), so nothing is rendered twice
@@ -80,10 +84,10 @@ run $SPLIT
 # 72 Hz; stereo pairs 63 mm apart
 ES=$((SEED + 1))
 GEN_EVAL=(
-  "$PL generate $TEST_PATHS --out $EV/density --views-per-depth $EVAL_VIEWS --size $SIZE --seed $ES --points-levels 10000,30000,100000,300000"
-  "$PL generate $TEST_PATHS --out $EV/orbit --views-per-depth $ORBIT_FRAMES --depths 1,2 --size $SIZE --seed $ES --orbit 0.5"
-  "$PL generate $WALKER --out $EV/walk --views-per-depth $ORBIT_FRAMES --depths 1,2 --size $SIZE --seed $ES --orbit 0 --frame-dt 0.0139"
-  "$PL generate $TEST_PATHS --out $EV/stereo --views-per-depth $EVAL_VIEWS --size $SIZE --seed $ES --stereo 0.063"
+  "$PL generate $TEST_PATHS --out $EV/density --views-per-depth $EVAL_VIEWS --size $SIZE --seed $ES --points-levels 10000,30000,100000,300000 $SPLAT_ARG"
+  "$PL generate $TEST_PATHS --out $EV/orbit --views-per-depth $ORBIT_FRAMES --depths 1,2 --size $SIZE --seed $ES --orbit 0.5 $SPLAT_ARG"
+  "$PL generate $WALKER --out $EV/walk --views-per-depth $ORBIT_FRAMES --depths 1,2 --size $SIZE --seed $ES --orbit 0 --frame-dt 0.0139 $SPLAT_ARG"
+  "$PL generate $TEST_PATHS --out $EV/stereo --views-per-depth $EVAL_VIEWS --size $SIZE --seed $ES --stereo 0.063 $SPLAT_ARG"
 )
 for g in "${GEN_EVAL[@]}"; do run $g; done
 T1=$(date +%s)
@@ -240,7 +244,7 @@ The test people are scored at every validation too (never used for any choice) s
 - training subjects: {', '.join(info['train_subjects'])}
 - validation (checkpoint choice): {', '.join(info['val_subjects'])}
 - test (evaluation and monitoring only, never trained on or used for a choice): {', '.join(ev['subjects'])}
-- input density: {json.dumps(man.input_points)}; splat parameters are in the model metadata (`pointlift.splat`)
+- input density: {json.dumps(man.input_points)}; splats drawn as {man.splat.get('shape', 'square')}s (all splat parameters are in the model metadata, `pointlift.splat`)
 - sources and licences: see ../shared/data/humans/README.md (CC0 / CC-BY); the pairs themselves are not shipped
 
 ## Training
