@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 import time
@@ -26,6 +27,15 @@ TRAIN_PEOPLE = ["f_young_asian", "m_young_african", "m_old_asian_thin", "anny_f_
 VAL = ["m_middleage_caucasian_lean"]
 TEST = ["m_young_caucasian_tall", "anny_m_young_african_muscular"]
 VARY = ["--points-range", "10000,300000", "--estimated-normals", "0.3", "--noise", "0.3", "--lit", "0.2"]
+
+
+def script_default(var: str) -> str:
+    """A default of scripts/train_default.sh (its people and loss are the one definition)."""
+    script = REPO / "scripts" / "train_default.sh"
+    m = re.search(rf"^{var}=\$\{{{var}:-(.*)\}}\s*$", script.read_text(), re.MULTILINE)  # JSON may hold braces
+    if not m:
+        raise RuntimeError(f"{script.name} has no {var} default")
+    return m.group(1)
 
 
 def pl(*args: str) -> None:

@@ -8,8 +8,10 @@ nothing is drawn); the code design reads it as a fourth channel (``FastNet(in_ch
 the code in the 1/8 embedding and in the per-cell MLP; its MLP narrowed from 64 to 44 units to
 stay within 0.8 GMAC at 720²). Both designs train for the same budget from the same start (the
 shipped default model; ``FastNet.adopt`` gives the code design that model's weights, the code's
-at zero, the MLP's 44 strongest units, which costs it a little at the start) on the same pairs,
-seed and crops, and are scored by `pointlift eval` on held-out people (`_variants.py`).
+at zero, the MLP's 44 strongest units, and ``refit_start`` refits their output layer by least
+squares so the narrowed net computes nearly the shipped image) with the default model's loss on
+the same pairs, seed and crops, and are scored by `pointlift eval` on held-out people
+(`_variants.py`).
 
 Data and evaluation sets: POINTLIFT_CODE_DATA / POINTLIFT_CODE_EVAL (made by this version of
 `pointlift generate`: their inputs carry the code), else generated once into .cache/bench_code.
@@ -20,25 +22,84 @@ POINTLIFT_CODE_MONITOR (A,B; default the bench's own split).
 
 from __future__ import annotations
 
-from _variants import REPO, train_designs
+import os
+from pathlib import Path
 
-DESIGNS = {  # label -> (run name, FastNet keywords)
-    "RGB": ("rgb", {}),  # the default design
-    "RGB + splat code": ("code", {"in_ch": 4, "hidden": 44}),
-}
+from _variants import REPO, datasets, script_default, train_designs
+
+CODE = {"in_ch": 4, "hidden": 44}
+"""FastNet keywords of the code design (the default design: none)."""
+
+
+def refit_start(data: Path, out: Path, held_out: set[str], views: int = 16) -> Path:
+    """The code design's start: the shipped model's weights fitted to the code design, its
+    narrowed MLP's output layer refitted by least squares so that the 44 kept units reproduce the
+    64 units' delta on ``views`` views of the training people (all but ``held_out``; inputs only,
+    ridge-regularised normal equations; the code channel's delta is fitted to zero). Written as a
+    training checkpoint for ``--init``."""
+    import torch
+
+    from pointlift.data.dataset import PairDataset, spread_over_depths, subjects_of
+    from pointlift.nn.arch import build
+    from pointlift.nn.checkpoint import init_weights
+
+    if out.exists():
+        return out
+    shipped = REPO / "models/default/model.onnx"
+    old, new = build("fast"), build("fast", **CODE)
+    init_weights(shipped, old, "fast")
+    init_weights(shipped, new, "fast")  # FastNet.adopt: the 44 strongest units, code weights zero
+    people = [p for p in subjects_of(data) if p not in held_out]
+    pairs = PairDataset(data, people, first_frames=True, channels=4)
+    seen: dict[str, torch.Tensor] = {}
+    old.out.register_forward_hook(lambda _m, _i, o: seen.__setitem__("delta", o))
+    new.out.register_forward_hook(lambda _m, i, _o: seen.__setitem__("h", i[0]))
+    c = new.in_ch
+    ata = torch.zeros(new.out.in_channels + 1, new.out.in_channels + 1, dtype=torch.float64)
+    atb = torch.zeros(new.out.in_channels + 1, new.out.out_channels, dtype=torch.float64)
+    with torch.no_grad():
+        for i in spread_over_depths(pairs.views, views):
+            x = pairs[i]["input"][None]
+            old(x[:, :3])
+            new(x)
+            h = seen["h"].permute(0, 2, 3, 1).reshape(-1, new.out.in_channels).double()
+            a = torch.cat([h, torch.ones(len(h), 1, dtype=h.dtype)], 1)
+            d = seen["delta"].permute(0, 2, 3, 1).reshape(len(h), 16, 3).double()  # DCR: (cell pixel, rgb)
+            b = torch.cat([d, d.new_zeros(len(h), 16, c - 3)], 2).reshape(len(h), 16 * c)
+            ata += a.T @ a
+            atb += a.T @ b
+        ridge = 1e-4 * ata.diagonal().mean() * torch.eye(len(ata), dtype=ata.dtype)
+        w = torch.linalg.solve(ata + ridge, atb).T.float()  # (16c, hidden + 1)
+        new.out.weight.copy_(w[:, :-1, None, None])
+        assert new.out.bias is not None
+        new.out.bias.copy_(w[:, -1])
+    out.parent.mkdir(parents=True, exist_ok=True)
+    torch.save({"arch": "fast", "arch_kwargs": CODE, "model": new.state_dict()}, out)
+    return out
 
 
 def run() -> dict:
-    rows, ctx = train_designs("POINTLIFT_CODE", REPO / ".cache/bench_code", DESIGNS)
+    work = REPO / ".cache/bench_code"
+    data, _ = datasets("POINTLIFT_CODE", work)
+    held_out = {p for env in ("VAL", "MONITOR") for p in os.environ.get(f"POINTLIFT_CODE_{env}", "").split(",")}
+    start = refit_start(data, work / "start" / f"code_refit_{data.name}.pt", held_out)
+    loss = script_default("LOSS")  # the default model's loss
+    designs = {  # label -> (run name, FastNet keywords, extra train flags)
+        "RGB": ("rgb_default", {}, "--loss", loss),
+        "RGB + splat code": ("code_refit", CODE, "--loss", loss, "--init", str(start)),
+    }
+    rows, ctx = train_designs("POINTLIFT_CODE", work, designs)
     return {
         "name": "code",
         "title": "Splat-code ablation: the fast net on RGB vs RGB + the splat code, ST-LPIPS and 1-SSIM per density",
         "rows": rows,
         "notes": [
-            f"fast net, {ctx['steps']} steps of batch 8 at 128 px crops, temporal weight 0.5, from the shipped default "
-            f"model, same seed, data {ctx['data']}; scored by pointlift eval (onnxruntime) on {ctx['subjects']}",
+            f"fast net, {ctx['steps']} steps of batch 8 at 128 px crops, loss {loss} (scripts/train_default.sh), "
+            f"temporal weight 0.5, from the shipped default model, same seed, data {ctx['data']}; scored by "
+            f"pointlift eval (onnxruntime) on {ctx['subjects']}",
             "RGB: the default design; RGB + splat code: the splat pass's alpha as a fourth channel, MLP of 44 units "
-            "(it starts from the shipped model's 44 strongest MLP units). "
+            "(the shipped model's 44 strongest MLP units, their output layer refitted by least squares to the 64 "
+            "units' delta on 16 training views: refit_start). "
             "ST-LPIPS and 1-SSIM columns: model / raw input per input density (lower is better); flicker: "
             "twarp(output) / twarp(input) on an orbit of 0.5 deg per frame",
         ],

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import json
 import os
-import re
 import shutil
 import signal
 import subprocess
@@ -23,7 +22,8 @@ from pathlib import Path
 
 from common import REPO, Stage, humans_dir
 
-SCRIPT = REPO / "scripts" / "train_default.sh"
+from _variants import script_default  # common put bench/ on the path
+
 CARRIED_RUN = REPO / ".gpu" / "run"
 PACK = (
     "last.pt",
@@ -36,14 +36,6 @@ PACK = (
     "eval_new/eval.md",
     "eval_default/eval.json",
 )
-
-
-def script_default(var: str) -> str:
-    """A default of scripts/train_default.sh (its people and loss are the one definition)."""
-    m = re.search(rf"^{var}=\$\{{{var}:-(.*)\}}\s*$", SCRIPT.read_text(), re.MULTILINE)  # JSON may hold braces
-    if not m:
-        raise RuntimeError(f"{SCRIPT.name} has no {var} default")
-    return m.group(1)
 
 
 def cli(*args, timeout: float) -> None:
