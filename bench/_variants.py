@@ -98,7 +98,8 @@ def train_and_score(prefix: str, work: Path, variants: list[tuple[str, list[str]
                    *(["--views", views] if views else []))  # fmt: skip
             scores[kind] = json.loads((out / "eval.json").read_text())
         dens, orbit = scores["density"], scores["orbit"]
-        row: dict = {"variant": label, "steps": int(steps)}
+        best = json.loads((run_dir / "run.json").read_text()).get("best_step")  # the checkpoint export picked
+        row: dict = {"variant": label, "steps": int(steps), "best step": best}
         for lvl, blk in dens.get("density", {}).items():
             row[f"ST-LPIPS {lvl} ×input"] = round(blk["ratio"]["stlpips_alex"], 3)
         for lvl, blk in dens.get("density", {}).items():

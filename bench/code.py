@@ -78,9 +78,35 @@ def refit_start(data: Path, out: Path, held_out: set[str], views: int = 16) -> P
     return out
 
 
+def start_gap(start: Path, ev: Path, views: int = 8) -> dict[str, float]:
+    """Mean |image - the shipped model's image| on ``views`` held-out density views, for the code
+    design's start as ``FastNet.adopt`` narrows it and as ``refit_start`` refits it."""
+    import torch
+
+    from pointlift.data.dataset import PairDataset, spread_over_depths
+    from pointlift.nn.arch import build
+    from pointlift.nn.checkpoint import init_weights
+
+    shipped = REPO / "models/default/model.onnx"
+    nets = {"shipped": build("fast"), "narrowed": build("fast", **CODE), "refit": build("fast", **CODE)}
+    for name in ("shipped", "narrowed"):
+        init_weights(shipped, nets[name], "fast")
+    init_weights(start, nets["refit"], "fast")
+    pairs = PairDataset(ev / "density", None, channels=4)
+    gap = {"narrowed": 0.0, "refit": 0.0}
+    idx = spread_over_depths(pairs.views, views)
+    with torch.no_grad():
+        for i in idx:
+            x = pairs[i]["input"][None]
+            ref = nets["shipped"](x[:, :3])
+            for name in gap:
+                gap[name] += float((nets[name](x)[:, :3] - ref).abs().mean()) / len(idx)
+    return gap
+
+
 def run() -> dict:
     work = REPO / ".cache/bench_code"
-    data, _ = datasets("POINTLIFT_CODE", work)
+    data, ev = datasets("POINTLIFT_CODE", work)
     held_out = {p for env in ("VAL", "MONITOR") for p in os.environ.get(f"POINTLIFT_CODE_{env}", "").split(",")}
     start = refit_start(data, work / "start" / f"code_refit_{data.name}.pt", held_out)
     loss = script_default("LOSS")  # the default model's loss
@@ -89,6 +115,7 @@ def run() -> dict:
         "RGB + splat code": ("code_refit", CODE, "--loss", loss, "--init", str(start)),
     }
     rows, ctx = train_designs("POINTLIFT_CODE", work, designs)
+    gap = start_gap(start, ev)
     return {
         "name": "code",
         "title": "Splat-code ablation: the fast net on RGB vs RGB + the splat code, ST-LPIPS and 1-SSIM per density",
@@ -102,5 +129,7 @@ def run() -> dict:
             "units' delta on 16 training views: refit_start). "
             "ST-LPIPS and 1-SSIM columns: model / raw input per input density (lower is better); flicker: "
             "twarp(output) / twarp(input) on an orbit of 0.5 deg per frame",
+            f"the code design's start, mean |image - the shipped model's image| on 8 held-out views: "
+            f"{gap['narrowed']:.4f} narrowed (FastNet.adopt alone), {gap['refit']:.4f} refitted",
         ],
     }
