@@ -25,10 +25,23 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from _variants import REPO, datasets, script_default, train_designs
+from _variants import REPO, TEST, VAL, datasets, script_default, train_designs
 
 CODE = {"in_ch": 4, "hidden": 44}
 """FastNet keywords of the code design (the default design: none)."""
+
+
+def _shipped_and_narrowed():
+    """The shipped model as the default design, and as the code design ``FastNet.adopt`` fits it
+    to (the 44 strongest MLP units, the code's weights zero)."""
+    from pointlift.nn.arch import build
+    from pointlift.nn.checkpoint import init_weights
+
+    shipped = REPO / "models/default/model.onnx"
+    old, new = build("fast"), build("fast", **CODE)
+    init_weights(shipped, old, "fast")
+    init_weights(shipped, new, "fast")
+    return old, new
 
 
 def refit_start(data: Path, out: Path, held_out: set[str], views: int = 16) -> Path:
@@ -40,15 +53,10 @@ def refit_start(data: Path, out: Path, held_out: set[str], views: int = 16) -> P
     import torch
 
     from pointlift.data.dataset import PairDataset, spread_over_depths, subjects_of
-    from pointlift.nn.arch import build
-    from pointlift.nn.checkpoint import init_weights
 
     if out.exists():
         return out
-    shipped = REPO / "models/default/model.onnx"
-    old, new = build("fast"), build("fast", **CODE)
-    init_weights(shipped, old, "fast")
-    init_weights(shipped, new, "fast")  # FastNet.adopt: the 44 strongest units, code weights zero
+    old, new = _shipped_and_narrowed()
     people = [p for p in subjects_of(data) if p not in held_out]
     pairs = PairDataset(data, people, first_frames=True, channels=4)
     seen: dict[str, torch.Tensor] = {}
@@ -87,27 +95,29 @@ def start_gap(start: Path, ev: Path, views: int = 8) -> dict[str, float]:
     from pointlift.nn.arch import build
     from pointlift.nn.checkpoint import init_weights
 
-    shipped = REPO / "models/default/model.onnx"
-    nets = {"shipped": build("fast"), "narrowed": build("fast", **CODE), "refit": build("fast", **CODE)}
-    for name in ("shipped", "narrowed"):
-        init_weights(shipped, nets[name], "fast")
-    init_weights(start, nets["refit"], "fast")
+    shipped, narrowed = _shipped_and_narrowed()
+    refit = build("fast", **CODE)
+    init_weights(start, refit, "fast")
+    nets = {"narrowed": narrowed, "refit": refit}
     pairs = PairDataset(ev / "density", None, channels=4)
     gap = {"narrowed": 0.0, "refit": 0.0}
     idx = spread_over_depths(pairs.views, views)
     with torch.no_grad():
         for i in idx:
             x = pairs[i]["input"][None]
-            ref = nets["shipped"](x[:, :3])
-            for name in gap:
-                gap[name] += float((nets[name](x)[:, :3] - ref).abs().mean()) / len(idx)
+            ref = shipped(x[:, :3])
+            for name, net in nets.items():
+                gap[name] += float((net(x)[:, :3] - ref).abs().mean()) / len(idx)
     return gap
 
 
 def run() -> dict:
     work = REPO / ".cache/bench_code"
     data, ev = datasets("POINTLIFT_CODE", work)
-    held_out = {p for env in ("VAL", "MONITOR") for p in os.environ.get(f"POINTLIFT_CODE_{env}", "").split(",")}
+    # the refit sees training people only: the bench's own held-out people and any set from the environment
+    held_out = {*VAL, *TEST} | {
+        p for env in ("VAL", "MONITOR") for p in os.environ.get(f"POINTLIFT_CODE_{env}", "").split(",")
+    }
     start = refit_start(data, work / "start" / f"code_refit_{data.name}.pt", held_out)
     loss = script_default("LOSS")  # the default model's loss
     designs = {  # label -> (run name, FastNet keywords, extra train flags)
