@@ -64,7 +64,7 @@ from .errors import PointliftError, fail
 from .nn import metrics
 from .nn.arch import build, count_params, crop_to_stride, in_channels, rgb_of
 from .nn.checkpoint import init_weights, resume_state, rng_state
-from .nn.losses import DEFAULT_LOSS, Loss, temporal_loss
+from .nn.losses import DEFAULT_LOSS, Loss, outline_loss, temporal_loss
 
 VAL_METRIC = "stlpips_alex"
 
@@ -126,6 +126,9 @@ class TrainConfig:
     temporal: float = option(0.0, metavar="W")
     """Weight of the temporal term: W x mean over the foreground of |(out_b - out_a) - (target_b - target_a)|
     for the two frames of each track (a dataset from ``pointlift generate --pair-step 2``); 0 = off."""
+    outline: float = option(0.0, metavar="W")
+    """Weight of the outline term: W x mean of |out - target| over the pixels where the input's splats
+    and the target's person disagree (spill past the outline and holes: ``outline_loss``); 0 = off."""
     init: str | None = option(None, metavar="MODEL.onnx|CKPT")
     """Start from these weights: a pointlift ONNX model or a checkpoint of the same arch (e.g. the
     shipped default, to continue it under other data); default random weights."""
@@ -392,8 +395,10 @@ class Trainer:
         if cfg.crop % s:
             raise PointliftError(f"--crop {cfg.crop} must be a multiple of {s} (the stride of {cfg.arch})")
         manifest = Manifest.load(cfg.dataset)
-        if not cfg.temporal >= 0:
-            raise PointliftError(f"--temporal {cfg.temporal}: expected a weight >= 0")
+        for flag in ("temporal", "outline"):
+            if not getattr(cfg, flag) >= 0:
+                raise PointliftError(f"--{flag} {getattr(cfg, flag)}: expected a weight >= 0")
+        self.background = tuple(manifest.splat.get("background", (1.0, 1.0, 1.0)))
         train_subjects, val_subjects = split_subjects(cfg.dataset, cfg.val_subjects, cfg.seed, cfg.monitor_subjects)
         cfg.val_subjects = val_subjects
         c = in_channels(self.model)
@@ -525,6 +530,10 @@ class Trainer:
                 )
                 parts["temporal"] = t
                 loss = loss + cfg.temporal * t
+            if cfg.outline > 0:
+                o = outline_loss(out[:n], y, x[:n, :3], batch["mask"].to(device), self.background)
+                parts["outline"] = o
+                loss = loss + cfg.outline * o
         self.opt.zero_grad(set_to_none=True)
         for group in self.opt.param_groups:
             group["lr"] = lr_at(cfg, self.done, self.total)

@@ -90,3 +90,19 @@ def temporal_loss(
     if paired is not None:
         per_sample = per_sample * paired.to(per_sample.dtype)
     return per_sample.mean()
+
+
+def outline_loss(pred: torch.Tensor, target: torch.Tensor, inp: torch.Tensor, mask: torch.Tensor,
+                 background: tuple[float, float, float] = (1.0, 1.0, 1.0)) -> torch.Tensor:  # fmt: skip
+    """The raw input's silhouette error, weighted on its own: per sample the mean over the region where
+    the splats and the person disagree (``mask`` N1HW, the target's alpha, vs the input's coverage: a
+    pixel differs from ``background`` in some channel), and the channels, of ``|pred - target|``; then
+    the batch mean. At 10 k points that region is the squares' spill past the outline (about a tenth of
+    the person's area) plus the holes; in a whole-crop L1 it is a few per cent of the pixels, in this
+    term all of them. A sample without such a region adds 0."""
+    bg = inp.new_tensor(background).view(1, -1, 1, 1)
+    covered = ((inp - bg).abs() > 0.5 / 255).any(dim=1, keepdim=True).to(mask.dtype)
+    region = (covered - mask).abs()
+    diff = (pred - target).abs()
+    area = region.sum(dim=(1, 2, 3)) * diff.shape[1]
+    return ((diff * region).sum(dim=(1, 2, 3)) / area.clamp_min(1e-6)).mean()
