@@ -80,9 +80,10 @@ def train_and_score(prefix: str, work: Path, variants: list[tuple[str, list[str]
 
     names = {s.name for s in Manifest.load(data).subjects}
     val = [v for v in VAL if v in names] or [sorted(names)[0]]
-    rows, scores = [], {}
+    rows, scores, runs = [], {}, []
     for label, flags in variants:
         run_dir = work / f"run_{label}_{steps}_{data.name}"
+        runs.append(run_dir)
         if not (run_dir / "model.onnx").exists():
             t0 = time.perf_counter()
             pl("train", str(data), "--out", str(run_dir), "--arch", "fast", "--steps", steps,
@@ -112,7 +113,8 @@ def train_and_score(prefix: str, work: Path, variants: list[tuple[str, list[str]
     first = rows[0]
     for r in rows:
         r[f"train time ×{first['variant']}"] = round(r["train s"] / first["train s"], 2)
-    context = {"steps": steps, "data": data.name, "subjects": ", ".join(scores["orbit"]["subjects"])}
+    context = {"steps": steps, "data": data.name, "subjects": ", ".join(scores["orbit"]["subjects"]), "eval": ev,
+               "runs": runs}  # fmt: skip
     return rows, context
 
 

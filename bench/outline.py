@@ -20,8 +20,37 @@ model's crops). Validation and monitored people: POINTLIFT_OUTLINE_VAL / POINTLI
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 from _variants import REPO, script_default, train_designs
+
+
+def outline_error(model: Path, density: Path, views: int | None) -> dict[str, float]:
+    """The term itself on the evaluation views (``pointlift eval``'s choice of ``views``): per input
+    density, mean ``outline_loss`` of the model's output / of the raw input. Below 1: less spill
+    and fewer holes; above: the model adds error at the outline (e.g. a coloured fringe)."""
+    import numpy as np
+    import onnxruntime as ort
+    import torch
+
+    from pointlift.data.dataset import PairDataset
+    from pointlift.data.manifest import Manifest
+    from pointlift.evaluate import choose_units, density_key
+    from pointlift.nn.losses import outline_loss
+
+    pairs = PairDataset(density, None)
+    background = tuple(Manifest.load(density).splat.get("background", (1.0, 1.0, 1.0)))
+    sess = ort.InferenceSession(str(model), providers=["CPUExecutionProvider"])
+    name = sess.get_inputs()[0].name
+    sums: dict[str, list[float]] = {}
+    for i in (i for u in choose_units(pairs.views, views) for i in u):
+        s = pairs[i]
+        x, y, m = s["input"][None], s["target"][None], s["mask"][None]
+        out = torch.from_numpy(np.asarray(sess.run(None, {name: x.numpy()})[0]))[:, :3]
+        acc = sums.setdefault(density_key(pairs.views[i].points), [0.0, 0.0])
+        acc[0] += float(outline_loss(out, y, x, m, background))
+        acc[1] += float(outline_loss(x, y, x, m, background))
+    return {k: round(a / b, 3) for k, (a, b) in sums.items()}
 
 
 def run() -> dict:
@@ -30,7 +59,12 @@ def run() -> dict:
     designs: dict[str, tuple] = {"default loss": ("rgb_default", {}, "--loss", loss)}
     for w in weights:
         designs[f"+ outline x{w:g}"] = (f"outline{w:g}", {}, "--loss", loss, "--outline", f"{w:g}")
-    rows, ctx = train_designs("POINTLIFT_OUTLINE", REPO / ".cache/bench_outline", designs)
+    work = REPO / ".cache/bench_outline"
+    rows, ctx = train_designs("POINTLIFT_OUTLINE", work, designs)
+    views = int(os.environ["POINTLIFT_OUTLINE_VIEWS"]) if os.environ.get("POINTLIFT_OUTLINE_VIEWS") else None
+    for row, run_dir in zip(rows, ctx["runs"]):
+        errors = outline_error(run_dir / "model.onnx", ctx["eval"] / "density", views)
+        row |= {f"outline error {level} ×input": ratio for level, ratio in errors.items()}
     return {
         "name": "outline",
         "title": "Outline-loss ablation: the default loss with and without the outline term, ST-LPIPS and 1-SSIM per density",
@@ -42,6 +76,8 @@ def run() -> dict:
             "+ outline xW: W x mean |output - target| over the pixels where the input's splats and the target's person "
             "disagree (outline_loss). ST-LPIPS and 1-SSIM columns: model / raw input per input density (lower is "
             "better); flicker: twarp(output) / twarp(input) on an orbit of 0.5 deg per frame",
+            "outline error: mean outline_loss (|output - target| where splats and person disagree) of the model / of "
+            "the raw input, on the same density views",
             "the default-loss row is the recipe of bench/code.py's RGB row (the same flags, pairs, seed and views)",
         ],
     }
