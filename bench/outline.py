@@ -22,7 +22,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from _variants import REPO, script_default, train_designs
+from _variants import REPO, by_points, script_default, train_designs
 
 
 def outline_error(model: Path, density: Path, views: int | None) -> dict[str, float]:
@@ -50,7 +50,7 @@ def outline_error(model: Path, density: Path, views: int | None) -> dict[str, fl
         acc = sums.setdefault(density_key(pairs.views[i].points), [0.0, 0.0])
         acc[0] += float(outline_loss(out, y, x, m, background))
         acc[1] += float(outline_loss(x, y, x, m, background))
-    return {k: round(a / b, 3) for k, (a, b) in sums.items()}
+    return {k: round(a / b, 3) for k, (a, b) in by_points(sums)}
 
 
 def run() -> dict:
@@ -79,5 +79,7 @@ def run() -> dict:
             "outline error: mean outline_loss (|output - target| where splats and person disagree) of the model / of "
             "the raw input, on the same density views",
             "the default-loss row is the recipe of bench/code.py's RGB row (the same flags, pairs, seed and views)",
+            "train s: read with care where rows were not trained side by side (the term itself adds one masked L1 "
+            "per step to a loss with ST-LPIPS in it)",
         ],
     }
