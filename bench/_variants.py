@@ -120,7 +120,7 @@ def train_and_score(prefix: str, work: Path, variants: list[tuple[str, list[str]
     for r in rows:
         r[f"train time ×{first['variant']}"] = round(r["train s"] / first["train s"], 2)
     context = {"steps": steps, "data": data.name, "subjects": ", ".join(scores["orbit"]["subjects"]), "eval": ev,
-               "runs": runs}  # fmt: skip
+               "runs": runs, "views": int(v) if (v := os.environ.get(f"{prefix}_VIEWS")) else None}  # fmt: skip
     return rows, context
 
 

@@ -37,9 +37,10 @@ def outline_error(model: Path, density: Path, views: int | None) -> dict[str, fl
     from pointlift.data.manifest import Manifest
     from pointlift.evaluate import choose_units, density_key
     from pointlift.nn.losses import outline_loss
+    from pointlift.splat.params import SplatParams
 
     pairs = PairDataset(density, None)
-    background = tuple(Manifest.load(density).splat.get("background", (1.0, 1.0, 1.0)))
+    background = tuple(SplatParams.from_dict(Manifest.load(density).splat).background)
     sess = ort.InferenceSession(str(model), providers=["CPUExecutionProvider"])
     name = sess.get_inputs()[0].name
     sums: dict[str, list[float]] = {}
@@ -61,9 +62,8 @@ def run() -> dict:
         designs[f"+ outline x{w:g}"] = (f"outline{w:g}", {}, "--loss", loss, "--outline", f"{w:g}")
     work = REPO / ".cache/bench_outline"
     rows, ctx = train_designs("POINTLIFT_OUTLINE", work, designs)
-    views = int(os.environ["POINTLIFT_OUTLINE_VIEWS"]) if os.environ.get("POINTLIFT_OUTLINE_VIEWS") else None
     for row, run_dir in zip(rows, ctx["runs"]):
-        errors = outline_error(run_dir / "model.onnx", ctx["eval"] / "density", views)
+        errors = outline_error(run_dir / "model.onnx", ctx["eval"] / "density", ctx["views"])
         row |= {f"outline error {level} ×input": ratio for level, ratio in errors.items()}
     return {
         "name": "outline",

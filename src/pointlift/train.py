@@ -65,6 +65,7 @@ from .nn import metrics
 from .nn.arch import build, count_params, crop_to_stride, in_channels, rgb_of
 from .nn.checkpoint import init_weights, resume_state, rng_state
 from .nn.losses import DEFAULT_LOSS, Loss, outline_loss, temporal_loss
+from .splat.params import SplatParams
 
 VAL_METRIC = "stlpips_alex"
 
@@ -398,7 +399,7 @@ class Trainer:
         for flag in ("temporal", "outline"):
             if not getattr(cfg, flag) >= 0:
                 raise PointliftError(f"--{flag} {getattr(cfg, flag)}: expected a weight >= 0")
-        self.background = tuple(manifest.splat.get("background", (1.0, 1.0, 1.0)))
+        self.background = tuple(SplatParams.from_dict(manifest.splat).background)  # the splat pass's clear colour
         train_subjects, val_subjects = split_subjects(cfg.dataset, cfg.val_subjects, cfg.seed, cfg.monitor_subjects)
         cfg.val_subjects = val_subjects
         c = in_channels(self.model)
