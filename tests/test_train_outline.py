@@ -13,27 +13,30 @@ from pointlift.nn.losses import outline_loss
 from pointlift.train import TrainConfig, train
 
 
-def test_outline_term_counts_spill_and_holes_only_and_hand_checked():
-    # one row of 4 pixels on a white background: the person covers pixels 1-2 (mask), the splats 0-1
-    mask = torch.tensor([[[[0.0, 1.0, 1.0, 0.0]]]])
-    inp = torch.ones(1, 3, 1, 4)
-    inp[..., :2] = 0.2  # pixel 0 spills past the outline, pixel 2 is a hole
-    target = torch.ones(1, 3, 1, 4)
-    target[..., 1:3] = 0.4
+def test_outline_term_counts_spill_holes_and_their_band_only_and_hand_checked():
+    # one row of 6 pixels on a white background: the person covers pixels 2-3 (mask), the splats 1-2
+    mask = torch.tensor([[[[0.0, 0.0, 1.0, 1.0, 0.0, 0.0]]]])
+    inp = torch.ones(1, 3, 1, 6)
+    inp[..., 1:3] = 0.2  # pixel 1 spills past the outline, pixel 3 is a hole
+    target = torch.ones(1, 3, 1, 6)
+    target[..., 2:4] = 0.4
     assert float(outline_loss(target, target, inp, mask)) == 0.0
-    # the raw input: off by 0.8 at the spill pixel, 0.6 at the hole; region = 2 pixels x 3 channels
-    assert float(outline_loss(inp, target, inp, mask)) == pytest.approx((0.8 + 0.6) / 2)
-    # an error where splats and person agree (pixels 1 and 3) is not this term's business
+    # the raw input, no band: off by 0.8 at the spill pixel, 0.6 at the hole, over 6 pixels x 3 channels
+    assert float(outline_loss(inp, target, inp, mask, band=0)) == pytest.approx((0.8 + 0.6) * 3 / 18)
+    # an error where splats and person agree (pixels 2 and 5) is not this term's business without a band
     pred = target.clone()
-    pred[..., 1] = 0.0
-    pred[..., 3] = 0.0
-    assert float(outline_loss(pred, target, inp, mask)) == 0.0
+    pred[..., 2] = 0.0
+    pred[..., 5] = 0.0
+    assert float(outline_loss(pred, target, inp, mask, band=0)) == 0.0
+    # a band of 1 widens the region to pixels 0-4: a fringe at pixel 2 counts (off by 0.4), pixel 5 not
+    assert float(outline_loss(pred, target, inp, mask, band=1)) == pytest.approx(0.4 * 3 / 18)
     # the background is the dataset's: on black, the white pixels are the splats
     assert float(outline_loss(inp, target, 1 - inp, mask, background=(0.0, 0.0, 0.0))) > 0
-    # per sample, then the batch mean: a sample whose splats match the person adds 0
-    agree = torch.cat([inp, (1 - mask) + mask * 0.3 * torch.ones(1, 3, 1, 4)])
+    # per image, then the batch mean: an image whose splats match the person adds 0
+    agree = torch.cat([inp, (1 - mask) + mask * 0.3 * torch.ones(1, 3, 1, 6)])
     two = [torch.cat([t, t]) for t in (inp, target)]
-    assert float(outline_loss(*two, agree, torch.cat([mask, mask]))) == pytest.approx((0.8 + 0.6) / 2 / 2)
+    one = float(outline_loss(inp, target, inp, mask))
+    assert float(outline_loss(*two, agree, torch.cat([mask, mask]))) == pytest.approx(one / 2)
 
 
 def test_outline_weight_reaches_training_and_is_logged(tmp_path):

@@ -128,8 +128,9 @@ class TrainConfig:
     """Weight of the temporal term: W x mean over the foreground of |(out_b - out_a) - (target_b - target_a)|
     for the two frames of each track (a dataset from ``pointlift generate --pair-step 2``); 0 = off."""
     outline: float = option(0.0, metavar="W")
-    """Weight of the outline term: W x mean of |out - target| over the pixels where the input's splats
-    and the target's person disagree (spill past the outline and holes: ``outline_loss``); 0 = off."""
+    """Weight of the outline term: W x |out - target| where the input's splats and the target's person
+    disagree (spill past the outline and holes) and a few pixels around, averaged over the crop
+    (``outline_loss``): those pixels count 1 + W times in the L1; 0 = off."""
     init: str | None = option(None, metavar="MODEL.onnx|CKPT")
     """Start from these weights: a pointlift ONNX model or a checkpoint of the same arch (e.g. the
     shipped default, to continue it under other data); default random weights."""

@@ -92,17 +92,24 @@ def temporal_loss(
     return per_sample.mean()
 
 
+OUTLINE_BAND = 4
+"""Pixels the outline term's region is widened by on each side (at 720², a 10 k cloud's squares are
+tens of pixels wide): a colour fringe drawn beside the outline, where the splats and the person
+already agree, costs as much as the spill it replaces."""
+
+
 def outline_loss(pred: torch.Tensor, target: torch.Tensor, inp: torch.Tensor, mask: torch.Tensor,
-                 background: tuple[float, float, float] = (1.0, 1.0, 1.0)) -> torch.Tensor:  # fmt: skip
-    """The raw input's silhouette error, weighted on its own: per sample the mean over the region where
-    the splats and the person disagree (``mask`` N1HW, the target's alpha, vs the input's coverage: a
-    pixel differs from ``background`` in some channel), and the channels, of ``|pred - target|``; then
-    the batch mean. At 10 k points that region is the squares' spill past the outline (about a tenth of
-    the person's area) plus the holes; in a whole-crop L1 it is a few per cent of the pixels, in this
-    term all of them. A sample without such a region adds 0."""
+                 background: tuple[float, float, float] = (1.0, 1.0, 1.0),
+                 band: int = OUTLINE_BAND) -> torch.Tensor:  # fmt: skip
+    """The raw input's silhouette error, weighted on its own: the mean over all pixels and channels of
+    ``|pred - target|`` where the splats and the person disagree (``mask`` N1HW, the target's alpha, vs
+    the input's coverage: a pixel differs from ``background`` in some channel), that region widened by
+    ``band`` pixels. Normalised by the image's pixels, not the region's, so it fades with the spill as
+    the cloud grows denser: at 10 k points the squares' spill past the outline is about a tenth of the
+    person's area, at 300 k little is left to weigh. An image without such a region adds 0."""
     bg = inp.new_tensor(background).view(1, -1, 1, 1)
     covered = ((inp - bg).abs() > 0.5 / 255).any(dim=1, keepdim=True).to(mask.dtype)
     region = (covered - mask).abs()
-    diff = (pred - target).abs()
-    area = region.sum(dim=(1, 2, 3)) * diff.shape[1]
-    return ((diff * region).sum(dim=(1, 2, 3)) / area.clamp_min(1e-6)).mean()
+    if band > 0:
+        region = torch.nn.functional.max_pool2d(region, 2 * band + 1, stride=1, padding=band)
+    return ((pred - target).abs() * region).mean()
