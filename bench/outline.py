@@ -5,17 +5,18 @@ outline: about a tenth of the person's area, and half of the input's structural 
 input to the true outline, an oracle, scores 1-SSIM 0.47x the input at 10 k). In the whole-crop
 loss that band is a few per cent of the pixels. ``--outline W`` adds W x ``outline_loss``: the L1
 over the pixels where the splats and the target's person disagree (spill and holes) and a band of
-``OUTLINE_BAND`` pixels around them, averaged over the crop (a region-averaged term without the band
-drew a colour fringe beside the outline, where it did not look, and cost the dense clouds). This ablation trains the default design with the default model's loss
-(scripts/train_default.sh) with and without the term, the same budget from the same start (the
-shipped default model), the same pairs, seed and crops, scored by `pointlift eval` on held-out
-people (`_variants.py`); without the term it is bench/code.py's RGB row, the same recipe.
+``OUTLINE_BAND`` pixels around them, averaged over the crop (a region-averaged term without the
+band drew a colour fringe beside the outline, where it did not look, and cost the dense clouds).
+This ablation trains the default design with the default model's loss (scripts/train_default.sh)
+with and without the term, the same budget from the same start (the shipped default model), the
+same pairs, seed and crops, scored by `pointlift eval` on held-out people (`_variants.py`); without
+the term it is bench/code.py's RGB row, the same recipe.
 
 Data and evaluation sets: POINTLIFT_OUTLINE_DATA / POINTLIFT_OUTLINE_EVAL, else generated once
 into .cache/bench_outline. Budget: POINTLIFT_OUTLINE_STEPS (default 900; 4 with
 POINTLIFT_BENCH_QUICK=1); density views scored: POINTLIFT_OUTLINE_VIEWS (default all); weights:
-POINTLIFT_OUTLINE_W (default 10: the term is then about half the default loss on the shipped
-model's crops). Validation and monitored people: POINTLIFT_OUTLINE_VAL / POINTLIFT_OUTLINE_MONITOR.
+POINTLIFT_OUTLINE_W (default 10: the term is then about a sixth of the default loss on the
+shipped model's crops). Validation and monitored people: POINTLIFT_OUTLINE_VAL / POINTLIFT_OUTLINE_MONITOR.
 """
 
 from __future__ import annotations

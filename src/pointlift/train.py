@@ -130,7 +130,7 @@ class TrainConfig:
     outline: float = option(0.0, metavar="W")
     """Weight of the outline term: W x |out - target| where the input's splats and the target's person
     disagree (spill past the outline and holes) and a few pixels around, averaged over the crop
-    (``outline_loss``): those pixels count 1 + W times in the L1; 0 = off."""
+    (``outline_loss``): those pixels count 1 + W times in an L1 of weight 1; 0 = off."""
     init: str | None = option(None, metavar="MODEL.onnx|CKPT")
     """Start from these weights: a pointlift ONNX model or a checkpoint of the same arch (e.g. the
     shipped default, to continue it under other data); default random weights."""

@@ -106,7 +106,7 @@ def outline_loss(pred: torch.Tensor, target: torch.Tensor, inp: torch.Tensor, ma
     the input's coverage: a pixel differs from ``background`` in some channel), that region widened by
     ``band`` pixels. Normalised by the image's pixels, not the region's, so it fades with the spill as
     the cloud grows denser: at 10 k points the squares' spill past the outline is about a tenth of the
-    person's area, at 300 k little is left to weigh. An image without such a region adds 0."""
+    person's area, at 300 k the term is a third of that. An image without such a region adds 0."""
     bg = inp.new_tensor(background).view(1, -1, 1, 1)
     covered = ((inp - bg).abs() > 0.5 / 255).any(dim=1, keepdim=True).to(mask.dtype)
     region = (covered - mask).abs()
