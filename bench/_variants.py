@@ -38,12 +38,6 @@ def script_default(var: str) -> str:
     return m.group(1)
 
 
-def by_points(levels: dict) -> list:
-    """``(level, value)`` of a density table ("10k", "300k", "1M": eval.json's keys) from sparse to dense."""
-    scale = {"k": 1e3, "M": 1e6}
-    return sorted(levels.items(), key=lambda kv: float(kv[0].rstrip("kM")) * scale.get(kv[0][-1], 1))
-
-
 def pl(*args: str) -> None:
     exe = REPO / ".venv/bin/pointlift"
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "pointlift.cli"]
@@ -107,9 +101,10 @@ def train_and_score(prefix: str, work: Path, variants: list[tuple[str, list[str]
         dens, orbit = scores["density"], scores["orbit"]
         best = json.loads((run_dir / "run.json").read_text()).get("best_step")  # the checkpoint export picked
         row: dict = {"variant": label, "steps": int(steps), "best step": best}
-        for lvl, blk in by_points(dens.get("density", {})):
+        levels = sorted(dens.get("density", {}).items(), key=lambda kv: kv[1]["points"])  # sparse to dense
+        for lvl, blk in levels:
             row[f"ST-LPIPS {lvl} ×input"] = round(blk["ratio"]["stlpips_alex"], 3)
-        for lvl, blk in by_points(dens.get("density", {})):
+        for lvl, blk in levels:
             row[f"1-SSIM {lvl} ×input"] = round(blk["ratio"]["ssim"], 3)
         for depth, blk in orbit.get("temporal", {}).items():
             if depth != "all":

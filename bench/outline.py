@@ -24,7 +24,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from _variants import REPO, by_points, script_default, train_designs
+from _variants import REPO, script_default, train_designs
 
 
 def outline_error(model: Path, density: Path, views: int | None) -> dict[str, float]:
@@ -45,15 +45,15 @@ def outline_error(model: Path, density: Path, views: int | None) -> dict[str, fl
     background = tuple(SplatParams.from_dict(Manifest.load(density).splat).background)
     sess = ort.InferenceSession(str(model), providers=["CPUExecutionProvider"])
     name = sess.get_inputs()[0].name
-    sums: dict[str, list[float]] = {}
+    sums: dict[int, list[float]] = {}  # per input density (points)
     for i in (i for u in choose_units(pairs.views, views) for i in u):
         s = pairs[i]
         x, y, m = s["input"][None], s["target"][None], s["mask"][None]
         out = torch.from_numpy(np.asarray(sess.run(None, {name: x.numpy()})[0]))[:, :3]
-        acc = sums.setdefault(density_key(pairs.views[i].points), [0.0, 0.0])
+        acc = sums.setdefault(pairs.views[i].points, [0.0, 0.0])
         acc[0] += float(outline_loss(out, y, x, m, background))
         acc[1] += float(outline_loss(x, y, x, m, background))
-    return {k: round(a / b, 3) for k, (a, b) in by_points(sums)}
+    return {density_key(p): round(a / b, 3) for p, (a, b) in sorted(sums.items())}
 
 
 def run() -> dict:
