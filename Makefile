@@ -31,6 +31,10 @@ setup-system: .cache/system.stamp
 setup-py: .venv/.stamp
 .venv/.stamp: requirements.lock pyproject.toml
 	@test -x $(PY) || python3 -m venv .venv
+	@# torch and its CUDA libraries take about 6.5 GiB once installed, and pip holds ~3 GB of wheels
+	@# beside them while it installs: say so up front rather than fail half-way with ENOSPC
+	@$(PY) -c 'import torch' 2>/dev/null || { free=$$(df -Pk .venv | awk 'NR==2 {print int($$4 / 1048576)}'); \
+	  [ "$$free" -ge 10 ] || { echo "setup: .venv needs about 10 GiB free while it installs (6.5 GiB stay); $(CURDIR) has $$free GiB" >&2; exit 1; }; }
 	$(PIP) install -q --disable-pip-version-check -r requirements.lock
 	$(PIP) install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $@
