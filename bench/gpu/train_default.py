@@ -172,6 +172,8 @@ def main(argv=None) -> int:
             ",".join(val),
             "--temporal",
             script_default("TEMPORAL"),
+            "--outline",
+            script_default("OUTLINE"),
             "--save-every",
             save_every,
             "--seed",
