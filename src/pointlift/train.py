@@ -18,7 +18,9 @@ Design choices:
   validation and monitoring. ``--temporal W`` adds W x ``temporal_loss`` between
   frame 0 and frame 1 of each pair, both through one forward; the image loss
   stays on frame 0, so a W > 0 run sees the same image-loss samples as W = 0 and
-  the ablation isolates the temporal term.
+  the ablation isolates the temporal term. ``--shift W`` likewise adds W x ``shift_loss``
+  between the crop and the same input cut a few pixels off the net's grid (a third
+  part of the same forward).
 - Data order and crops are pure functions of (seed, global sample position)
   (``pointlift.data.dataset``), so ``--resume`` continues exactly: N steps
   straight equal N/2 steps + resume N/2 steps. Checkpoints are written
@@ -56,7 +58,7 @@ from typing import IO, Literal, cast
 import numpy as np
 import torch
 
-from .data.dataset import PARTNER_KEYS, CropStream, PairDataset, StepSampler, spread_over_depths, subjects_of
+from .data.dataset import PARTNER_KEYS, SHIFT_KEY, CropStream, PairDataset, StepSampler, spread_over_depths, subjects_of
 from .atomic import atomic_json, atomic_path
 from .config_cli import option
 from .data.manifest import Manifest
@@ -64,7 +66,7 @@ from .errors import PointliftError, fail
 from .nn import metrics
 from .nn.arch import build, count_params, crop_to_stride, in_channels, rgb_of
 from .nn.checkpoint import init_weights, resume_state, rng_state
-from .nn.losses import DEFAULT_LOSS, Loss, outline_loss, temporal_loss
+from .nn.losses import DEFAULT_LOSS, Loss, outline_loss, shift_loss, temporal_loss
 from .splat.params import SplatParams
 
 VAL_METRIC = "stlpips_alex"
@@ -131,6 +133,10 @@ class TrainConfig:
     """Weight of the outline term: W x |out - target| where the input's splats and the target's person
     disagree (spill past the outline and holes) and a few pixels around, averaged over the crop
     (``outline_loss``): those pixels count 1 + W times in an L1 of weight 1; 0 = off."""
+    shift: float = option(0.0, metavar="W")
+    """Weight of the shift term: W x mean |out(input displaced by (dy, dx) px) - out(input) displaced|
+    over the windows' overlap (``shift_loss``; (dy, dx) random, off the net's grid): the same scene a
+    pixel further must give the same image, so a moving camera and the two eyes see no shimmer; 0 = off."""
     init: str | None = option(None, metavar="MODEL.onnx|CKPT")
     """Start from these weights: a pointlift ONNX model or a checkpoint of the same arch (e.g. the
     shipped default, to continue it under other data); default random weights."""
@@ -397,7 +403,7 @@ class Trainer:
         if cfg.crop % s:
             raise PointliftError(f"--crop {cfg.crop} must be a multiple of {s} (the stride of {cfg.arch})")
         manifest = Manifest.load(cfg.dataset)
-        for flag in ("temporal", "outline"):
+        for flag in ("temporal", "outline", "shift"):
             if not getattr(cfg, flag) >= 0:
                 raise PointliftError(f"--{flag} {getattr(cfg, flag)}: expected a weight >= 0")
         self.background = tuple(SplatParams.from_dict(manifest.splat).background)  # the splat pass's clear colour
@@ -419,7 +425,9 @@ class Trainer:
                 f"--temporal {cfg.temporal:g}: no training view has a partner frame (make pairs with "
                 "`pointlift generate --pair-step 2`)",
             )
-        self.stream = CropStream(self.pairs, cfg.crop, cfg.seed, partners=cfg.temporal > 0)
+        self.stream = CropStream(
+            self.pairs, cfg.crop, cfg.seed, partners=cfg.temporal > 0, shift=s if cfg.shift > 0 else 0
+        )
         self.per_step = cfg.batch * self.world
         self.total = (
             cfg.steps if cfg.steps is not None else math.ceil((cfg.epochs or 0.0) * len(self.pairs) / self.per_step)
@@ -514,16 +522,18 @@ class Trainer:
         pair, n = cfg.temporal > 0, x.shape[0]
         if pair:  # frame b rides in the same forward (one DDP forward per backward)
             x = torch.cat([x, batch[PARTNER_KEYS["input"]].to(device, non_blocking=True)])
+        if cfg.shift > 0:  # so does the shifted window, last
+            x = torch.cat([x, batch[SHIFT_KEY].to(device, non_blocking=True)])
         if device.type == "cuda":
             x = x.contiguous(memory_format=torch.channels_last)
             y = y.contiguous(memory_format=torch.channels_last)
         with torch.autocast(device.type, dtype=self.amp_dtype, enabled=self.use_amp):
             out = rgb_of(self.net(x)).float()
-            loss, parts = self.loss_fn(out[:n] if pair else out, y)
+            loss, parts = self.loss_fn(out[:n], y)
             if pair:
                 t = temporal_loss(
                     out[:n],
-                    out[n:],
+                    out[n : 2 * n],
                     y,
                     batch[PARTNER_KEYS["target"]].to(device),
                     batch["mask"].to(device),
@@ -536,6 +546,10 @@ class Trainer:
                 o = outline_loss(out[:n], y, x[:n, :3], batch["mask"].to(device), self.background)
                 parts["outline"] = o
                 loss = loss + cfg.outline * o
+            if cfg.shift > 0:
+                t = shift_loss(out[:n], out[-n:], batch["shift"])
+                parts["shift"] = t
+                loss = loss + cfg.shift * t
         self.opt.zero_grad(set_to_none=True)
         for group in self.opt.param_groups:
             group["lr"] = lr_at(cfg, self.done, self.total)

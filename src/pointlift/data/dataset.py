@@ -175,21 +175,31 @@ def person_crop(mask: torch.Tensor, size: int, gen: torch.Generator, bias: float
 CROP_KEYS = ("input", "target", "mask")
 PARTNER_KEYS = {"input": "input2", "target": "target2", "mask": "mask2"}
 """Batch keys of the partner frame (``CropStream(partners=True)``); ``paired`` is 1.0 where there is one."""
+SHIFT_KEY = "input_shifted"
+"""Batch key of the input window displaced by ``shift`` = (dy, dx) pixels (``CropStream(shift=S)``)."""
 
 
 class CropStream(torch.utils.data.Dataset):
     """Training crops indexed by global sample position (see module docstring). ``partners``: each
     sample also brings its partner frame's crop (``PARTNER_KEYS``, same window and flip; frame a
     itself where the view has no partner, with ``paired`` 0.0). The partner draws no random
-    numbers, so frame a's crops are the same with and without it."""
+    numbers, so frame a's crops are the same with and without it. ``shift`` = S (the net's stride):
+    each sample also brings its input cut ``shift`` = (dy, dx) pixels further (``SHIFT_KEY``, so that
+    ``shifted[i, j] == input[i + dy, j + dx]``), (dy, dx) not both multiples of S, drawn from a
+    generator of its own so that the crops are the same with and without it."""
 
-    def __init__(self, pairs: PairDataset, crop: int, seed: int, flip: bool = True, partners: bool = False) -> None:
+    def __init__(
+        self, pairs: PairDataset, crop: int, seed: int, flip: bool = True, partners: bool = False, shift: int = 0
+    ) -> None:
         if len(pairs) == 0:
             raise fail(pairs.folder / "manifest.json", "no training views")
         w, h = pairs.manifest.size
         if crop > min(w, h):
             raise fail(pairs.folder / "manifest.json", f"crop {crop} is larger than the images ({w}x{h})")
+        if shift and crop + shift > min(w, h):
+            raise fail(pairs.folder / "manifest.json", f"crop {crop} + shift {shift} is larger than the images")
         self.pairs, self.crop, self.seed, self.flip, self.partners = pairs, crop, seed, flip, partners
+        self.shift = shift
         self._perms: dict[int, torch.Tensor] = {}
 
     def view_index(self, k: int) -> int:
@@ -216,12 +226,29 @@ class CropStream(torch.utils.data.Dataset):
             partner = self.pairs.partner_of(i)
             b = self.pairs.load(partner) if partner is not None else s
             out |= {PARTNER_KEYS[key]: b[key][:, y : y + c, x : x + c] for key in CROP_KEYS}
-        if self.flip and torch.rand(1, generator=gen) < 0.5:  # a mirrored person is still a person
+        if self.shift:
+            dy, dx = self._shift(k, y, x, s["input"].shape[-2:])
+            out[SHIFT_KEY] = s["input"][:, y + dy : y + dy + c, x + dx : x + dx + c]
+        flipped = self.flip and bool(torch.rand(1, generator=gen) < 0.5)
+        if flipped:  # a mirrored person is still a person
             out = {key: t.flip(-1) for key, t in out.items()}
+        if self.shift:  # mirrored, the displacement along x changes sign
+            out["shift"] = torch.tensor([dy, -dx if flipped else dx])
         out["depth"] = s["depth"]
         if self.partners:
             out["paired"] = 1.0 if partner is not None else 0.0
         return out
+
+    def _shift(self, k: int, y: int, x: int, hw: Sequence[int]) -> tuple[int, int]:
+        """(dy, dx) in (-S, S), not both multiples of S, signs chosen so the window stays in the image."""
+        g = torch.Generator().manual_seed(_mix(self.seed, 3, k))
+        s, c = self.shift, self.crop
+        d = int(torch.randint(1, s * s, (1,), generator=g))  # 0 would be no shift at all
+        signs = torch.randint(0, 2, (2,), generator=g) * 2 - 1
+        dy, dx = d // s * int(signs[0]), d % s * int(signs[1])
+        dy = -dy if not 0 <= y + dy <= hw[0] - c else dy
+        dx = -dx if not 0 <= x + dx <= hw[1] - c else dx
+        return dy, dx
 
 
 class StepSampler(torch.utils.data.Sampler):

@@ -92,6 +92,32 @@ def temporal_loss(
     return per_sample.mean()
 
 
+SHIFT_MARGIN = 16
+"""Pixels of each window's border the shift term leaves out: there the two windows see different
+zero padding, which is not the grid's phase."""
+
+
+def shift_loss(
+    out: torch.Tensor, out_shifted: torch.Tensor, shift: torch.Tensor, margin: int = SHIFT_MARGIN
+) -> torch.Tensor:
+    """Grid-shift consistency of two outputs for the same image content, ``out_shifted`` for the input
+    window displaced by ``shift`` (N, 2: dy, dx px; ``shifted[i, j] == input[i + dy, j + dx]``): the
+    mean over the channels and the windows' overlap, less ``margin`` px of either window's border, of
+    ``|out_shifted[i, j] - out[i + dy, j + dx]|``, then the batch mean. A net that works on 8x8 cells
+    (the fast net's space-to-depth) gives another image when the scene moves by a pixel, which a moving
+    camera, and each eye, sees as shimmer; a translation-equivariant net scores 0."""
+    h, w = out.shape[-2:]
+    per_sample = []
+    for a, b, (dy, dx) in zip(out, out_shifted, shift.tolist()):
+        y0, y1 = margin + max(0, -dy), h - margin - max(0, dy)
+        x0, x1 = margin + max(0, -dx), w - margin - max(0, dx)
+        if y1 <= y0 or x1 <= x0:
+            per_sample.append(out.new_zeros(()))
+            continue
+        per_sample.append((b[:, y0:y1, x0:x1] - a[:, y0 + dy : y1 + dy, x0 + dx : x1 + dx]).abs().mean())
+    return torch.stack(per_sample).mean()
+
+
 OUTLINE_BAND = 4
 """Pixels the outline term's region is widened by on each side (at 720², a 10 k cloud's squares are
 tens of pixels wide): a colour fringe drawn beside the outline, where the splats and the person
