@@ -19,7 +19,8 @@ def test_tiny_run_of_the_default_model_script(tmp_path, humans):
         "OUT": str(tmp_path / "model"),
         "WORK": str(tmp_path / "work"),
         "POINTLIFT_HUMANS": str(humans),
-        "OUTLINE": "2",  # a knob off by default: set here so that its way to train and the card is tested
+        "OUTLINE": "2",  # knobs off by default: set here so that their way to train and the card is tested
+        "SHIFT": "3",
     }
     proc = subprocess.run(
         ["bash", "scripts/train_default.sh"], cwd=REPO, env=env, capture_output=True, text=True, timeout=900
@@ -38,7 +39,7 @@ def test_tiny_run_of_the_default_model_script(tmp_path, humans):
     assert "| 10k points: ST-LPIPS model / input |" in card and "| flicker, orbit 0.5°/frame, 1m |" in card
     assert (
         "--points-range 10000,300000" in card
-        and "--temporal 0.5 --outline 2" in card
+        and "--temporal 0.5 --outline 2 --shift 3" in card
         and "--init models/default/model.onnx" in card
     )
     assert str(humans) not in card  # the data root is written as $HUMANS
@@ -50,6 +51,7 @@ def test_tiny_run_of_the_default_model_script(tmp_path, humans):
     info = json.loads((run / "run.json").read_text())
     assert info["init"].startswith("model.onnx (fast") and info["config"]["temporal"] == 0.5
     assert info["config"]["outline"] == 2 and "outline term × 2" in card
+    assert info["config"]["shift"] == 3 and "shift term × 3" in card
     assert set(info["monitor_subjects"]).isdisjoint(info["train_subjects"] + info["val_subjects"])
     for name in ("eval-orbit", "eval-walk", "eval-stereo"):
         assert (run / name / "eval.json").exists() and (run / name / "strip.png").exists()

@@ -174,6 +174,8 @@ def main(argv=None) -> int:
             script_default("TEMPORAL"),
             "--outline",
             script_default("OUTLINE"),
+            "--shift",
+            script_default("SHIFT"),
             "--save-every",
             save_every,
             "--seed",
