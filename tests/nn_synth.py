@@ -110,3 +110,19 @@ def make_dataset(
                     )
     man.save(folder)
     return folder
+
+
+def run_weights(run):
+    """The last checkpoint's weights (cloned) and the checkpoint of a training run folder."""
+    from pointlift.export import load_checkpoint
+
+    model, ckpt = load_checkpoint(run, "last")
+    return {k: v.clone() for k, v in model.state_dict().items()}, ckpt
+
+
+def log_rows(run):
+    """The rows of a training run's log.csv."""
+    import csv
+
+    with open(Path(run) / "log.csv") as f:
+        return list(csv.DictReader(f))

@@ -1,14 +1,11 @@
 """`pointlift train --shift W`: the term's values, the shifted windows, training, resume, errors."""
 
-import csv
-
 import pytest
 import torch
 
-from nn_synth import make_dataset
+from nn_synth import log_rows, make_dataset, run_weights
 from pointlift.cli import main as cli
 from pointlift.data.dataset import SHIFT_KEY, CropStream, PairDataset
-from pointlift.export import load_checkpoint
 from pointlift.nn.arch import FastNet
 from pointlift.nn.losses import shift_loss
 from pointlift.train import TrainConfig, train
@@ -23,15 +20,6 @@ def _cfg(data, out, **kw):
     base = {"dataset": str(data), "out": str(out), "steps": 4, "batch": 2, "crop": 48, "lr": 3e-3, "loss": "l1",
             "save_every": 2, "val_views": 2, "progress": False, "workers": 0, "val_subjects": ["bob"]}  # fmt: skip
     return TrainConfig(**{**base, **kw})
-
-
-def _weights(run):
-    model, ckpt = load_checkpoint(run, "last")
-    return {k: v.clone() for k, v in model.state_dict().items()}, ckpt
-
-
-def _rows(run):
-    return list(csv.DictReader(open(run / "log.csv")))
 
 
 def test_shift_term_is_zero_for_a_moved_image_and_hand_checked_otherwise():
@@ -92,20 +80,20 @@ def test_shifted_windows_leave_the_crops_alone_and_hold_their_displacement(data)
 def test_shift_weight_changes_training_and_resumes_exactly(data, tmp_path):
     train(_cfg(data, tmp_path / "off", steps=4))
     train(_cfg(data, tmp_path / "on", steps=4, shift=3.0))
-    a, _ = _weights(tmp_path / "off")
-    b, _ = _weights(tmp_path / "on")
+    a, _ = run_weights(tmp_path / "off")
+    b, _ = run_weights(tmp_path / "on")
     assert any(not torch.equal(a[k], b[k]) for k in a)  # the term reaches the gradient
-    rows = _rows(tmp_path / "on")
-    assert "shift" not in _rows(tmp_path / "off")[0]
+    rows = log_rows(tmp_path / "on")
+    assert "shift" not in log_rows(tmp_path / "off")[0]
     assert float(rows[0]["shift"]) == 0.0  # the zero-initialised net starts equivariant
     assert any(float(r["shift"]) > 0 for r in rows[1:])
     assert [float(r["loss"]) for r in rows] == pytest.approx([float(r["l1"]) + 3 * float(r["shift"]) for r in rows])
     # the image loss sees the same crops: step 1 (before any update) logs the same l1 with and without the term
-    assert float(rows[0]["l1"]) == pytest.approx(float(_rows(tmp_path / "off")[0]["l1"]))
+    assert float(rows[0]["l1"]) == pytest.approx(float(log_rows(tmp_path / "off")[0]["l1"]))
     with pytest.raises(KeyboardInterrupt):
         train(_cfg(data, tmp_path / "split", steps=4, shift=3.0), stop_at=2)
     train(_cfg(data, tmp_path / "split", steps=4, shift=3.0), resume=True)
-    c, cc = _weights(tmp_path / "split")
+    c, cc = run_weights(tmp_path / "split")
     assert cc["step"] == 4 and all(torch.equal(b[k], c[k]) for k in b)
 
 

@@ -1,7 +1,6 @@
 """`pointlift train --temporal W` (pairs of nearby frames) and `--monitor-subjects` (a second,
 never-chosen-on validation curve): the term's values, the paired crops, training, resume, errors."""
 
-import csv
 import json
 import os
 import subprocess
@@ -10,10 +9,9 @@ import sys
 import pytest
 import torch
 
-from nn_synth import make_dataset
+from nn_synth import log_rows, make_dataset, run_weights
 from pointlift.cli import main as cli
 from pointlift.data.dataset import PARTNER_KEYS, CropStream, PairDataset
-from pointlift.export import load_checkpoint
 from pointlift.nn.losses import temporal_loss
 from pointlift.train import TrainConfig, train
 
@@ -41,15 +39,6 @@ def _cfg(data, out, **kw):
         "val_subjects": ["bob"],
     }
     return TrainConfig(**{**base, **kw})
-
-
-def _weights(run):
-    model, ckpt = load_checkpoint(run, "last")
-    return {k: v.clone() for k, v in model.state_dict().items()}, ckpt
-
-
-def _rows(run):
-    return list(csv.DictReader(open(run / "log.csv")))
 
 
 def test_temporal_term_is_zero_for_an_identity_on_consistent_motion_and_hand_checked_otherwise():
@@ -99,11 +88,11 @@ def test_temporal_weight_changes_training_and_resumes_exactly_with_a_monitor(pai
     kw = {"steps": 6, "temporal": 2.0, "monitor_subjects": ["dan"]}
     off = train(_cfg(paired, tmp_path / "off", steps=6, monitor_subjects=["dan"]))
     on = train(_cfg(paired, tmp_path / "on", **kw))
-    a, _ = _weights(tmp_path / "off")
-    b, _ = _weights(tmp_path / "on")
+    a, _ = run_weights(tmp_path / "off")
+    b, _ = run_weights(tmp_path / "on")
     assert any(not torch.equal(a[k], b[k]) for k in a)  # the term reaches the gradient
-    rows = _rows(tmp_path / "on")
-    assert "temporal" not in _rows(tmp_path / "off")[0]
+    rows = log_rows(tmp_path / "on")
+    assert "temporal" not in log_rows(tmp_path / "off")[0]
     assert all(float(r["temporal"]) > 0 for r in rows)
     # the logged loss is the image loss plus W x the term
     assert [float(r["loss"]) for r in rows] == pytest.approx([float(r["l1"]) + 2 * float(r["temporal"]) for r in rows])
@@ -122,11 +111,11 @@ def test_temporal_weight_changes_training_and_resumes_exactly_with_a_monitor(pai
     with pytest.raises(KeyboardInterrupt):
         train(_cfg(paired, tmp_path / "split", **kw), stop_at=3)
     train(_cfg(paired, tmp_path / "split", steps=6), resume=True)
-    c, cc = _weights(tmp_path / "split")
+    c, cc = run_weights(tmp_path / "split")
     assert cc["step"] == 6
     for k in b:
         assert torch.equal(b[k], c[k]), k
-    assert [r["temporal"] for r in _rows(tmp_path / "split")] == [r["temporal"] for r in rows]
+    assert [r["temporal"] for r in log_rows(tmp_path / "split")] == [r["temporal"] for r in rows]
     assert json.loads((tmp_path / "split" / "run.json").read_text())["config"]["temporal"] == 2.0
 
 
@@ -156,10 +145,10 @@ def test_ddp_two_gloo_processes_match_one_process_with_the_temporal_term(paired,
     cmd += ["--save-every", "2", "--temporal", "1", "--workers", "0", "--no-progress", "--device", "cpu"]
     res = subprocess.run(cmd, env={**os.environ, "OMP_NUM_THREADS": "1"}, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr[-3000:]
-    a, _ = _weights(tmp_path / "one")
-    b, _ = _weights(tmp_path / "two")
+    a, _ = run_weights(tmp_path / "one")
+    b, _ = run_weights(tmp_path / "two")
     for k in a:
         assert torch.allclose(a[k], b[k], atol=1e-5, rtol=0), k
-    assert [float(r["temporal"]) for r in _rows(tmp_path / "one")] == pytest.approx(
-        [float(r["temporal"]) for r in _rows(tmp_path / "two")], rel=1e-5
+    assert [float(r["temporal"]) for r in log_rows(tmp_path / "one")] == pytest.approx(
+        [float(r["temporal"]) for r in log_rows(tmp_path / "two")], rel=1e-5
     )
