@@ -153,9 +153,11 @@ def test_cli_generate_and_sheet(tmp_path, cloud_file, capsys):
             "0.5",
             "--splat",
             str(params),
+            "--no-progress",
         ]
     )
     assert rc == 0
+    assert "generate:" not in capsys.readouterr().err  # --no-progress: no bar
     m = Manifest.load(out)
     assert [v.depth for v in m.views] == [1.0, 2.0] and m.splat["law"] == "inverse" and m.splat["shape"] == "disk"
     assert Image.open(out / m.views[0].input).size == (48, 48)

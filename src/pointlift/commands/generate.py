@@ -52,6 +52,8 @@ class GenerateJob:
     """Render only the K-th of N parts of the views."""
     workers: int = option(1, metavar="N")
     """Render in N processes, each with its own GL context."""
+    progress: bool = True
+    """Show a progress bar (``--no-progress``: none)."""
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -75,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
     splat = SplatParams.load(args.splat) if isinstance(args.splat, str) else args.splat
     cfg = config_from_args(GenerateConfig, args, depths=tuple(args.depths), splat=splat)
     subjects = [load_subject(s, **subject_options(args)) for s in job.subjects]
-    manifest = generate(subjects, job.out, cfg, shard=job.shard, workers=job.workers)
+    manifest = generate(subjects, job.out, cfg, shard=job.shard, workers=job.workers, progress=job.progress)
     part = "" if job.shard is None else f" (shard {job.shard[0]}/{job.shard[1]})"
     print(f"{len(manifest.views)} pairs of {len(manifest.subjects)} subject(s) in {job.out}{part}")
     return 0
