@@ -32,9 +32,10 @@ SEED=${SEED:-0}
 # lighting switch; every camera a pair of frames 0.25-2 degrees apart for the temporal loss
 VARY=${VARY:---points-range 10000,300000 --estimated-normals 0.3 --noise 0.3 --lit 0.2 --pair-step 2}
 TEMPORAL=${TEMPORAL:-0.5}
-# the outline term (train --outline W, bench/outline.py): 900 steps of x10 from the shipped model lower
-# 1-SSIM and L1 at every density and orbit flicker by 0.003-0.007, ST-LPIPS within 0.005; off until a long run
-OUTLINE=${OUTLINE:-0}
+# the outline term (train --outline W, bench/outline.py): 2000 steps of x10 from the previous default lower
+# 1-SSIM by ~0.01 of the input's at every density, orbit flicker 0.905/0.937 -> 0.898/0.918, walk and
+# stereo slightly, for 0.012-0.020 of ST-LPIPS at 100k/300k (10k/30k equal); the shipped model's card
+OUTLINE=${OUTLINE:-10}
 # the shift term (train --shift W, bench/shift.py): the same crop cut off the fast net's 8-px grid must
 # give the same image (what a turning camera and each eye see)
 SHIFT=${SHIFT:-0}

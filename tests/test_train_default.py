@@ -19,7 +19,7 @@ def test_tiny_run_of_the_default_model_script(tmp_path, humans):
         "OUT": str(tmp_path / "model"),
         "WORK": str(tmp_path / "work"),
         "POINTLIFT_HUMANS": str(humans),
-        "OUTLINE": "2",  # knobs off by default: set here so that their way to train and the card is tested
+        "OUTLINE": "2",  # knobs set away from their defaults, so that their way to train and the card is tested
         "SHIFT": "3",
     }
     proc = subprocess.run(
