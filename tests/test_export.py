@@ -27,6 +27,7 @@ def run(tmp_path_factory):
             batch=2,
             crop=32,
             loss="l1",
+            outline=0.5,
             val_views=2,
             progress=False,
             workers=0,
@@ -46,6 +47,7 @@ def test_export_parity_and_metadata(run, tmp_path, opset):
     assert SplatParams.from_dict(meta["splat"]) == SplatParams.from_dict(info["splat"])
     assert meta["input_points"] == {"fraction": 0.1}
     assert meta["training"]["steps"] == 2 and meta["training"]["val_subjects"] == info["val_subjects"]
+    assert meta["training"]["terms"] == {"temporal": 0.0, "outline": 0.5, "shift": 0.0}
     # onnxruntime agrees with torch on an input size it was not traced at
     model, _ = load_checkpoint(run)
     x = torch.rand(1, 3, 40, 72)

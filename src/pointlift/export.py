@@ -156,6 +156,10 @@ def export_model(
     return {**read_metadata(out), "parity": diff}
 
 
+# train.py's loss terms beside the image loss, whose weights the metadata records
+TERMS = ("temporal", "outline", "shift")
+
+
 def run_meta(run: str | os.PathLike[str]) -> dict[str, Any]:
     """Metadata of a run directory: tile, splat, input density, eval, training info."""
     run = Path(run)
@@ -190,6 +194,10 @@ def run_meta(run: str | os.PathLike[str]) -> dict[str, Any]:
         },
         "eval": {},
     }
+    # the weights of the terms beside the image loss (train --temporal/--outline/--shift)
+    cfg = info.get("config", {})
+    if any(k in cfg for k in TERMS):
+        meta["training"]["terms"] = {k: cfg[k] for k in TERMS if k in cfg}
     if "dataset" in meta["training"]:  # its folder's name: the training machine's paths do not ship
         meta["training"]["dataset"] = Path(meta["training"]["dataset"]).name
     if (run / "eval.json").exists():
