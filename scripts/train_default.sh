@@ -78,9 +78,11 @@ subject_path() { case $1 in anny_*) echo "$HUMANS/anny/$1.glb" ;; *) echo "$HUMA
 TEST_PATHS=$(for n in ${TEST_SUBJECTS//,/ }; do subject_path "$n"; done | tr '\n' ' ')
 run() { echo "+ $*"; "$@"; }
 
+# one GL context per core, at most 8 (the files are the same for any count: tests/test_generate.py)
+: "${GEN_WORKERS:=$(( $(nproc) < 8 ? $(nproc) : 8 ))}"
 # 1. pairs (resumes; byte-identical for the same arguments); the test people are in them only to
 #    be monitored during training (never trained on, never used for a choice)
-GEN="$PL generate $SUBJECTS --out $DATA --views-per-depth $VIEWS --size $SIZE --seed $SEED --workers ${GEN_WORKERS:-1} $VARY $SPLAT_ARG"
+GEN="$PL generate $SUBJECTS --out $DATA --views-per-depth $VIEWS --size $SIZE --seed $SEED --workers $GEN_WORKERS $VARY $SPLAT_ARG"
 run $GEN
 # split by person: DATA.trainval (training + validation people) and DATA.test (test people);
 # both are manifests over the same PNGs (symlinked), so nothing is rendered twice
