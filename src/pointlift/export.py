@@ -29,6 +29,7 @@ from .errors import PointliftError, fail
 from .model_meta import read_metadata, write_metadata
 from .nn.arch import build, in_channels
 from .nn.checkpoint import load_checkpoint_dict
+from .nn.losses import EXTRA_TERMS
 from .splat.params import SplatParams
 
 if TYPE_CHECKING:
@@ -156,10 +157,6 @@ def export_model(
     return {**read_metadata(out), "parity": diff}
 
 
-# train.py's loss terms beside the image loss, whose weights the metadata records
-TERMS = ("temporal", "outline", "shift")
-
-
 def run_meta(run: str | os.PathLike[str]) -> dict[str, Any]:
     """Metadata of a run directory: tile, splat, input density, eval, training info."""
     run = Path(run)
@@ -194,10 +191,10 @@ def run_meta(run: str | os.PathLike[str]) -> dict[str, Any]:
         },
         "eval": {},
     }
-    # the weights of the terms beside the image loss (train --temporal/--outline/--shift)
-    cfg = info.get("config", {})
-    if any(k in cfg for k in TERMS):
-        meta["training"]["terms"] = {k: cfg[k] for k in TERMS if k in cfg}
+    # the weights of the terms beside the image loss
+    terms = {k: v for k, v in info.get("config", {}).items() if k in EXTRA_TERMS}
+    if terms:
+        meta["training"]["terms"] = terms
     if "dataset" in meta["training"]:  # its folder's name: the training machine's paths do not ship
         meta["training"]["dataset"] = Path(meta["training"]["dataset"]).name
     if (run / "eval.json").exists():

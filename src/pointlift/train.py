@@ -66,7 +66,7 @@ from .errors import PointliftError, fail
 from .nn import metrics
 from .nn.arch import build, count_params, crop_to_stride, in_channels, rgb_of
 from .nn.checkpoint import init_weights, resume_state, rng_state
-from .nn.losses import DEFAULT_LOSS, Loss, outline_loss, shift_loss, temporal_loss
+from .nn.losses import DEFAULT_LOSS, EXTRA_TERMS, Loss, outline_loss, shift_loss, temporal_loss
 from .splat.params import SplatParams
 
 VAL_METRIC = "stlpips_alex"
@@ -403,7 +403,7 @@ class Trainer:
         if cfg.crop % s:
             raise PointliftError(f"--crop {cfg.crop} must be a multiple of {s} (the stride of {cfg.arch})")
         manifest = Manifest.load(cfg.dataset)
-        for flag in ("temporal", "outline", "shift"):
+        for flag in EXTRA_TERMS:
             if not getattr(cfg, flag) >= 0:
                 raise PointliftError(f"--{flag} {getattr(cfg, flag)}: expected a weight >= 0")
         self.background = tuple(SplatParams.from_dict(manifest.splat).background)  # the splat pass's clear colour

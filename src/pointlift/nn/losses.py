@@ -18,6 +18,8 @@ from ..errors import PointliftError
 from . import metrics
 
 DEFAULT_LOSS = "stlpips_alex+l1:1.0"
+# the terms train adds beside the image loss, each with its own weight (train --temporal/--outline/--shift)
+EXTRA_TERMS = ("temporal", "outline", "shift")
 
 
 def parse_loss(spec: str) -> list[tuple[str, float]]:
