@@ -17,6 +17,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PL=${PL:-.venv/bin/pointlift}
+export ANNY_CACHE_DIR=${ANNY_CACHE_DIR:-$PWD/.cache/anny}  # where make setup and the tests keep anny's model
 PY=${PY:-.venv/bin/python}
 HUMANS=${POINTLIFT_HUMANS:-../shared/data/humans}
 OUT=${OUT:-models/default}
@@ -49,6 +50,11 @@ SPLAT_ARG=${SPLAT:+--splat $SPLAT}
 # weights to start from: a model of the same arch (the previous default) or none
 INIT=${INIT-models/default/model.onnx}
 WALKER=${WALKER:-$HUMANS/animated/cesiumman/CesiumMan.glb}
+# walking people that train beside the shared ones (`pointlift human --animate walk`, seeds
+# 0..WALKERS-1): the shared people stand still, so without them no training pair shows a body
+# moving; each camera sees its walker at its own phase and a second frame 1/72 s later
+WALKERS=${WALKERS:-6}
+WALK_DT=${WALK_DT:-0.0139}
 
 if $PY -c 'import torch,sys; sys.exit(0 if torch.cuda.is_available() else 1)'; then
   HW=cuda; : "${SIZE:=720}" "${VIEWS:=500}" "${EVAL_VIEWS:=16}" "${STEPS:=60000}" "${BATCH:=16}" "${CROP:=256}" "${LR:=5e-4}"
@@ -60,7 +66,7 @@ else
              "${EVAL_CAP:=48}"  # views scored per eval set (density: twice): ST-LPIPS of a 720² view takes seconds
 fi
 if [ "${TINY:-0}" = 1 ]; then  # a few minutes end to end: proves the pipeline, not the model
-  SIZE=64 VIEWS=1 EVAL_VIEWS=1 STEPS=4 BATCH=2 CROP=32 NPROC=1 SAVE_EVERY=1
+  SIZE=64 VIEWS=1 EVAL_VIEWS=1 STEPS=4 BATCH=2 CROP=32 NPROC=1 SAVE_EVERY=1 WALKERS=1 WALK_VIEWS=1
   TEST_SUBJECTS=m_young_caucasian_tall,anny_m_young_african_muscular
   VAL_SUBJECTS=f_old_caucasian_slim,anny_child
   SUBJECTS=${SUBJECTS:-"$HUMANS/makehuman/f_old_caucasian_slim $HUMANS/makehuman/f_young_asian $HUMANS/makehuman/m_young_caucasian_tall $HUMANS/anny/anny_child.glb $HUMANS/anny/anny_f_young_caucasian.glb $HUMANS/anny/anny_m_young_african_muscular.glb"}
@@ -68,7 +74,11 @@ fi
 # all MakeHuman people (folders) and all anny bodies (.glb)
 SUBJECTS=${SUBJECTS:-"$(ls -d "$HUMANS"/makehuman/*/ | sed 's:/$::' | tr '\n' ' ') $(ls "$HUMANS"/anny/*.glb | tr '\n' ' ')"}
 : "${ORBIT_FRAMES:=$([ "${TINY:-0}" = 1 ] && echo 2 || echo 12)}"
-DATA=$WORK/pairs_${SIZE}_${VIEWS}
+STILL=$WORK/pairs_${SIZE}_${VIEWS}
+: "${WALK_VIEWS:=$(( VIEWS / 2 > 0 ? VIEWS / 2 : 1 ))}"  # cameras per depth and walker
+WALKING=$WORK/walk_${SIZE}_${WALK_VIEWS}_${WALKERS}
+DATA=$STILL
+[ "$WALKERS" -gt 0 ] && DATA=$WORK/pairs_${SIZE}_${VIEWS}_walk${WALKERS}
 EV=$WORK/eval_${SIZE}_${EVAL_VIEWS}
 RUN=$WORK/run_fast_${SIZE}_${STEPS}
 SAVE_EVERY=${SAVE_EVERY:-$(( STEPS / 20 > 0 ? STEPS / 20 : 1 ))}
@@ -82,8 +92,32 @@ run() { echo "+ $*"; "$@"; }
 : "${GEN_WORKERS:=$(( $(nproc) < 8 ? $(nproc) : 8 ))}"
 # 1. pairs (resumes; byte-identical for the same arguments); the test people are in them only to
 #    be monitored during training (never trained on, never used for a choice)
-GEN="$PL generate $SUBJECTS --out $DATA --views-per-depth $VIEWS --size $SIZE --seed $SEED --workers $GEN_WORKERS $VARY $SPLAT_ARG"
+GEN="$PL generate $SUBJECTS --out $STILL --views-per-depth $VIEWS --size $SIZE --seed $SEED --workers $GEN_WORKERS $VARY $SPLAT_ARG"
 run $GEN
+if [ "$WALKERS" -gt 0 ]; then
+  mkdir -p "$WORK/walkers"
+  WALKER_PATHS=""
+  for s in $(seq 0 $((WALKERS - 1))); do
+    w=$WORK/walkers/walker$s.glb
+    [ -f "$w" ] || run $PL human --seed "$s" --animate walk --out "$w"
+    WALKER_PATHS="$WALKER_PATHS $w"
+  done
+  # every view poses its walker anew (no batch of views shares a pose): shards run side by side
+  GEN_WALK="$PL generate$WALKER_PATHS --out $WALKING --views-per-depth $WALK_VIEWS --size $SIZE --seed $SEED $VARY --frame-dt $WALK_DT --time-range 0,1.2 $SPLAT_ARG"
+  if [ "$GEN_WORKERS" -gt 1 ]; then
+    echo "+ $GEN_WALK --shard K/$GEN_WORKERS (K = 1..$GEN_WORKERS side by side)"
+    pids=()
+    for k in $(seq 1 "$GEN_WORKERS"); do $GEN_WALK --no-progress --shard "$k/$GEN_WORKERS" & pids+=($!); done
+    for pid in "${pids[@]}"; do wait "$pid"; done
+    run $PL merge "$WALKING"
+  else
+    run $GEN_WALK
+  fi
+  run $PL join "$STILL" "$WALKING" --out "$DATA"
+  GEN="$GEN
+$GEN_WALK
+$PL join $STILL $WALKING --out $DATA"
+fi
 # split by person: DATA.trainval (training + validation people) and DATA.test (test people);
 # both are manifests over the same PNGs (symlinked), so nothing is rendered twice
 SPLIT="$PL split $DATA --test $TEST_SUBJECTS"
@@ -132,7 +166,7 @@ T3=$(date +%s)
 
 # 5. model card
 GEN="$GEN" SPLIT="$SPLIT" GEN_EVAL="$(printf '%s\n' "${GEN_EVAL[@]}")" TRAIN="$TRAIN" EVAL="$(printf '%s\n' "${EVALS[@]}")" EXPORT="$EXPORT" INIT="$INIT" RUN="$RUN" OUT="$OUT" DATA="$DATA" HW="$HW" \
-HUMANS="$HUMANS" WORK="$WORK" VARY="$VARY" \
+HUMANS="$HUMANS" WORK="$WORK" VARY="$VARY" WALKERS="$WALKERS" WALK_DT="$WALK_DT" \
 T_GEN=$((T1 - T0)) T_TRAIN=$((T2 - T1)) T_EVAL=$((T3 - T2)) $PY - <<'EOF'
 import json, os
 from pathlib import Path
@@ -210,6 +244,14 @@ if log and info.get("monitor_baseline"):
         lines += ["", f"Pearson correlation of the two over all {len(log)} validations: {np.corrcoef(v, m)[0, 1]:.2f}."]
     curve = "\n".join(lines)
 
+walking = ""
+if int(e["WALKERS"]):
+    walking = (
+        f"- walking people: {e['WALKERS']} made by `pointlift human --animate walk` (seeds 0–{int(e['WALKERS']) - 1}), "
+        f"each camera at its own phase of the walk and a second frame {e['WALK_DT']} s later "
+        f"(`--time-range 0,1.2 --frame-dt {e['WALK_DT']}`); training only\n"
+    )
+
 card = f"""# pointlift default model (`model.onnx`)
 
 Architecture **{info['arch']}** ({info['params']:,} parameters, stride {info.get('stride', 8)}), input {layout}, output RGB in [0, 1],
@@ -249,7 +291,7 @@ The test people are scored at every validation too (never used for any choice) s
 ## Data
 - dataset: `{e['DATA']}` — {len(man.views)} views at {man.size[0]}×{man.size[1]}, depths {sorted({v.depth for v in man.views})} m, seed {man.seed}
 - per view (data/variation.py): `{e['VARY']}`
-- subjects ({len(man.subjects)}): {', '.join(s.name for s in man.subjects)}
+{walking}- subjects ({len(man.subjects)}): {', '.join(s.name for s in man.subjects)}
 - training subjects: {', '.join(info['train_subjects'])}
 - validation (checkpoint choice): {', '.join(info['val_subjects'])}
 - test (evaluation and monitoring only, never trained on or used for a choice): {', '.join(ev['subjects'])}

@@ -88,6 +88,18 @@ def test_shards_merge_to_the_unsharded_dataset(tmp_path, cloud_file):
     assert Manifest.load(tmp_path / "m").to_dict() == whole.to_dict()
 
 
+def test_shards_of_pairs_and_levels_merge_in_the_jobs_order(tmp_path, cloud_file):
+    """Views named with suffixes (a pair's frame b, a density level) merge back in the order of
+    the unsharded job, whatever shard each landed in."""
+    for name, extra in (("pairs", {"pair_step": 1.0}), ("levels", {"points_levels": (300, 900)})):
+        cfg = GenerateConfig(**SMALL, **extra)
+        whole = generate([load_subject(cloud_file)], tmp_path / name, cfg, progress=False)
+        for k in (1, 2, 3):
+            generate([load_subject(cloud_file)], tmp_path / f"{name}-sh", cfg, shard=(k, 3), progress=False)
+        merged = merge_shards([tmp_path / f"{name}-sh"])
+        assert [v.id for v in merged.views] == [v.id for v in whole.views] and merged.to_dict() == whole.to_dict()
+
+
 def test_merge_refuses_missing_or_foreign_shards(tmp_path, cloud_file, capsys):
     cfg = GenerateConfig(**SMALL, input_fraction=0.2)
     generate([load_subject(cloud_file)], tmp_path / "x", cfg, shard=(1, 3), progress=False)

@@ -53,6 +53,11 @@ def test_tiny_run_of_the_default_model_script(tmp_path, humans):
     assert info["config"]["outline"] == 2 and "outline term × 2" in card
     assert info["config"]["shift"] == 3 and "shift term × 3" in card
     assert set(info["monitor_subjects"]).isdisjoint(info["train_subjects"] + info["val_subjects"])
+    # a walking person made by `pointlift human` trains beside the shared people, its pairs two
+    # frames of a walk a step apart
+    assert "walker0" in info["train_subjects"] and "walking people: 1 made by" in card
+    walk = json.loads((run.parent / "walk_64_1_1" / "manifest.json").read_text())["views"]
+    assert len(walk) == 8 and all(b["time"] > a["time"] for a, b in zip(walk[::2], walk[1::2], strict=True))
     for name in ("eval-orbit", "eval-walk", "eval-stereo"):
         assert (run / name / "eval.json").exists() and (run / name / "strip.png").exists()
     assert "temporal" in json.loads((run / "eval-orbit/eval.json").read_text())

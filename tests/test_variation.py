@@ -130,14 +130,42 @@ def test_walk_frames_pose_the_person_at_their_own_time(tmp_path, humans):
     assert len(set(targets)) == 3  # the body moved between frames, the camera did not
 
 
+def test_walk_pairs_at_every_phase(tmp_path, humans):
+    """--pair-step with --frame-dt and --time-range: each camera poses the person at its own
+    time, its second frame dt later (and turned), both from one draw of the same points."""
+    man = humans / "animated/cesiumman/CesiumMan.glb"
+    cfg = GenerateConfig(
+        views_per_depth=3, depths=(2.0,), size=64, pair_step=1.0, frame_dt=0.05, time_range=(0.0, 1.0), noise=1.0
+    )
+    m = generate([load_subject(man)], tmp_path / "w", cfg, progress=False)
+    firsts, seconds = m.views[0::2], m.views[1::2]
+    assert all(a.track == b.track and (a.frame, b.frame) == (0, 1) for a, b in zip(firsts, seconds, strict=True))
+    assert all(
+        0 <= a.time <= 1 and b.time == pytest.approx(a.time + 0.05) for a, b in zip(firsts, seconds, strict=True)
+    )
+    assert len({a.time for a in firsts}) == 3  # every camera its own phase
+    assert all(a.noise == b.noise > 0 for a, b in zip(firsts, seconds, strict=True))  # one draw per pair
+    files = files_of(tmp_path / "w")
+    assert files[f"target/{firsts[0].id}.png"] != files[f"target/{seconds[0].id}.png"]
+    again = generate([load_subject(man)], tmp_path / "w2", cfg, progress=False)
+    assert [v.time for v in again.views] == [v.time for v in m.views] and files_of(tmp_path / "w2") == files
+
+
 def test_bad_combinations_are_one_line(tmp_path, cloud_file, capsys):
     with pytest.raises(PointliftError, match="--frame-dt"):
         GenerateConfig(frame_dt=0.1)
+    with pytest.raises(PointliftError, match="--time or --time-range"):
+        GenerateConfig(time=0.5, time_range=(0.0, 1.0))
     with pytest.raises(PointliftError, match="one of --orbit"):
         GenerateConfig(orbit=1.0, stereo=0.063)
     with pytest.raises(PointliftError, match="instead of --input-points"):
         GenerateConfig(points_range=(10, 20), input_points=5)
-    for flags, problem in ((["--points-range", "20,10"], "LO <= HI"), (["--noise", "2"], "fraction in [0, 1]")):
+    for flags, problem in (
+        (["--points-range", "20,10"], "LO <= HI"),
+        (["--noise", "2"], "fraction in [0, 1]"),
+        (["--time-range", "1,0"], "LO <= HI"),
+        (["--time-range", "0"], "LO,HI"),
+    ):
         with pytest.raises(SystemExit) as exc:  # argparse: usage and one error line, exit 2
             main(["generate", str(cloud_file), "--out", str(tmp_path / "x"), *flags])
         assert exc.value.code == 2 and problem in capsys.readouterr().err.splitlines()[-1]

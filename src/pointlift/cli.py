@@ -21,6 +21,7 @@ COMMANDS = {
     "generate": "generate",
     "merge": "merge",
     "split": "split",
+    "join": "join",
     "sheet": "sheet",
     "fit-size": "fit_size",
     "train": "train",

@@ -110,6 +110,19 @@ def _parse_range(text: str) -> tuple[int, int]:
     return (levels[0], levels[1])
 
 
+def _parse_time_range(text: str) -> tuple[float, float]:
+    """``--time-range 0,1.2``: finite seconds, LO <= HI."""
+    import argparse
+
+    try:
+        lo, hi = (float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds LO,HI such as 0,1.2, not {text!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+        raise argparse.ArgumentTypeError(f"expected finite seconds LO,HI with LO <= HI, not {text!r}")
+    return (lo, hi)
+
+
 def _parse_fraction(text: str) -> float:
     import argparse
 
@@ -161,7 +174,11 @@ class GenerateConfig:
     orbit: float | None = option(None, metavar="DEG")
     """Each depth ring is one track: frame k turned by k x DEG (one input draw, elevation fixed)."""
     frame_dt: float = option(0.0, metavar="S")
-    """Animation time step per frame of a track (a walking skinned person: 1/72)."""
+    """Animation time step per frame of a track (an --orbit ring or a --pair-step pair; a walking
+    skinned person: 1/72)."""
+    time_range: tuple | None = option(None, parse=_parse_time_range, metavar="LO,HI")
+    """Every camera (an --orbit ring: its first frame) posed at its own animation time, uniform in
+    [LO, HI] seconds and seeded (skinned subjects: a walk seen at every phase); instead of --time."""
     stereo: float = option(0.0, metavar="M")
     """Every camera as a left/right pair of eyes M metres apart (0.063) sharing one input draw."""
     pair_step: float = option(0.0, metavar="DEG")
@@ -184,8 +201,12 @@ class GenerateConfig:
             raise PointliftError("give --points-range or --points-levels instead of --input-points/--input-fraction")
         if sum(bool(x) for x in (self.orbit is not None, self.stereo, self.pair_step)) > 1:
             raise PointliftError("give one of --orbit, --stereo and --pair-step")
-        if self.frame_dt and self.orbit is None:
-            raise PointliftError("--frame-dt steps the frames of an --orbit track (--orbit 0: a still camera)")
+        if self.frame_dt and self.orbit is None and not self.pair_step:
+            raise PointliftError(
+                "--frame-dt steps the frames of an --orbit track (--orbit 0: a still camera) or a --pair-step pair"
+            )
+        if self.time_range is not None and self.time:
+            raise PointliftError("give --time or --time-range, not both")
         if self.stereo < 0 or self.pair_step < 0:
             raise PointliftError("--stereo and --pair-step must not be negative")
         if self.views_per_depth <= 0 or self.size <= 0:
@@ -245,6 +266,7 @@ class GenerateConfig:
             "orbit": self.orbit is not None and [self.orbit, self.frame_dt],
             "stereo": self.stereo,
             "pair_step": self.pair_step,
+            "time_range": self.time_range is not None and list(self.time_range),
         }
 
 
@@ -288,6 +310,14 @@ def pair_turn(seed: int, subject_index: int, depth: float, number: int, step: fl
     return float(rng.choice([-1.0, 1.0]) * rng.uniform(min(0.25, step), step))
 
 
+def camera_time(cfg: GenerateConfig, subject_index: int, depth: float, number: int) -> float:
+    """Animation time (s) of a camera's first frame: ``--time``, or its own draw from ``--time-range``."""
+    if cfg.time_range is None:
+        return cfg.time
+    rng = np.random.default_rng([cfg.seed, subject_index, int(round(depth * 1000)), number, 5])
+    return float(rng.uniform(*cfg.time_range))
+
+
 def view_id(subject: str, depth: float, number: int) -> str:
     return f"{subject}_d{depth:g}_{number:04d}"
 
@@ -315,6 +345,7 @@ def plan_views(scenes_meta: list[tuple[str, int, np.ndarray]], cfg: GenerateConf
             for k in range(cfg.views_per_depth):
                 az, el = view_angles(cfg.seed, index, depth, k)
                 draw_number, track, frame0, first_az = k, "", 0, az
+                t0 = camera_time(cfg, index, depth, 0 if cfg.orbit is not None else k)
                 if cfg.orbit is not None:  # the ring is one track, turning from its first view's pose
                     first_az, el = view_angles(cfg.seed, index, depth, 0)
                     az, draw_number, track, frame0 = first_az + k * cfg.orbit, 0, f"{name}_d{depth:g}", k
@@ -360,7 +391,7 @@ def plan_views(scenes_meta: list[tuple[str, int, np.ndarray]], cfg: GenerateConf
                             lit=bool(cfg.splat.lighting) if draw is None else (draw.lit or cfg.splat.lighting),
                             track=level_track,
                             frame=frame,
-                            time=(cfg.time + frame * cfg.frame_dt) if cfg.frame_dt else None,
+                            time=(t0 + frame * cfg.frame_dt) if cfg.frame_dt or cfg.time_range else None,
                             eye=eye,
                         )
                         jobs.append(ViewJob(rec, index, draw, tuple(first.eye.tolist())))
@@ -660,7 +691,7 @@ def generate(
                         sample_input(scene, subject, cfg)
                         posed = scene
                     else:
-                        posed = prepare_scene(subject, index, replace(cfg, time=time), names[index])
+                        posed = prepare_scene(subject, index, replace(cfg, time=time, time_range=None), names[index])
                         posed.center = scene.center
                     if workers == 1 or len(at) == 1:
                         if renderer is None:
@@ -795,18 +826,17 @@ def merge_shards(parts: Sequence[str | os.PathLike[str]], out: str | os.PathLike
             if _comparable(key, data.get(key)) != _comparable(key, first.get(key)):
                 raise fail(path, f"{key} differs from {first_path.name}: not parts of one job")
 
-    order = {s["name"]: i for i, s in enumerate(first["subjects"])}
-    views, ids = [], set()
+    # shard k lists, in the job's canonical order, the views whose place g in it has g % N == k - 1:
+    # its i-th view is at g = i * N + k - 1 (whatever the ids' suffixes: pairs, eyes, levels)
+    placed, ids = [], set()
     for k in range(1, count + 1):
         path, data = found[k]
-        for v in data["views"]:
+        for i, v in enumerate(data["views"]):
             if v["id"] in ids:
                 raise fail(path, f"view {v['id']} appears in two shards")
             ids.add(v["id"])
-            views.append((path.parent, v))
-    views.sort(
-        key=lambda pv: (order.get(pv[1]["subject"], len(order)), pv[1]["depth"], int(pv[1]["id"].rsplit("_", 1)[1]))
-    )
+            placed.append((i * count + k - 1, path.parent, v))
+    views = [(folder, v) for _, folder, v in sorted(placed, key=lambda t: t[0])]
     out.mkdir(parents=True, exist_ok=True)
     for folder, v in views:
         for key in ("input", "target", "mask"):
