@@ -40,6 +40,10 @@ OUTLINE=${OUTLINE:-10}
 # the shift term (train --shift W, bench/shift.py): the same crop cut off the fast net's 8-px grid must
 # give the same image (what a turning camera and each eye see)
 SHIFT=${SHIFT:-0}
+# the share of training crops with their RGB channels in another order (train --recolour P): the
+# training people's palette is narrow (suits, denim, skin) and a model trained on it alone darkened
+# the red shirt of a walking person it never saw to 1.8x the input's L1
+RECOLOUR=${RECOLOUR:-0.5}
 # the fast net's design: FastNet keywords as JSON without spaces, empty for the default design;
 # '{"in_ch":4,"hidden":44}' reads the splat code as a fourth input channel (bench/code.py)
 ARCH_KWARGS=${ARCH_KWARGS:-}
@@ -136,7 +140,7 @@ for g in "${GEN_EVAL[@]}"; do run $g; done
 T1=$(date +%s)
 
 # 2. train (resumes an existing run); starts from INIT's weights when given
-TRAIN_ARGS="$DATA --out $RUN --arch fast --loss $LOSS --steps $STEPS --batch $BATCH --crop $CROP --lr $LR --val-subjects $VAL_SUBJECTS --monitor-subjects $TEST_SUBJECTS --temporal $TEMPORAL --outline $OUTLINE --shift $SHIFT --save-every $SAVE_EVERY --seed $SEED"
+TRAIN_ARGS="$DATA --out $RUN --arch fast --loss $LOSS --steps $STEPS --batch $BATCH --crop $CROP --lr $LR --val-subjects $VAL_SUBJECTS --monitor-subjects $TEST_SUBJECTS --temporal $TEMPORAL --outline $OUTLINE --shift $SHIFT --recolour $RECOLOUR --save-every $SAVE_EVERY --seed $SEED"
 [ -n "$ARCH_KWARGS" ] && TRAIN_ARGS="$TRAIN_ARGS --arch-kwargs $ARCH_KWARGS"
 [ -n "$INIT" ] && TRAIN_ARGS="$TRAIN_ARGS --init $INIT"
 [ -f "$RUN/last.pt" ] && TRAIN_ARGS="$TRAIN_ARGS --resume"
@@ -299,7 +303,7 @@ The test people are scored at every validation too (never used for any choice) s
 - sources and licences: see ../shared/data/humans/README.md (CC0 / CC-BY); the pairs themselves are not shipped
 
 ## Training
-- loss `{info['loss']}` + temporal term × {info['config'].get('temporal', 0)} + outline term × {info['config'].get('outline', 0)} + shift term × {info['config'].get('shift', 0)}, Adam lr {info['lr']} ({info['config'].get('schedule', 'constant')} schedule), batch {info['batch']} × {info['world_size']} process(es), crops {info['crop']} px
+- loss `{info['loss']}` + temporal term × {info['config'].get('temporal', 0)} + outline term × {info['config'].get('outline', 0)} + shift term × {info['config'].get('shift', 0)}; {info['config'].get('recolour', 0):.0%} of the crops with their RGB channels in another order; Adam lr {info['lr']} ({info['config'].get('schedule', 'constant')} schedule), batch {info['batch']} × {info['world_size']} process(es), crops {info['crop']} px
 - started from: {info.get('init') or 'random weights'}
 - {info['step']} steps ({info['epochs']} epochs over {info['train_views']} training views); best validation step {info['best_step']} (ST-LPIPS {info['best_val']:.4f} vs input {info['val_baseline']:.4f})
 - hardware: {info['hardware']} ({e['HW']})

@@ -39,7 +39,7 @@ def test_tiny_run_of_the_default_model_script(tmp_path, humans):
     assert "| 10k points: ST-LPIPS model / input |" in card and "| flicker, orbit 0.5°/frame, 1m |" in card
     assert (
         "--points-range 10000,300000" in card
-        and "--temporal 0.5 --outline 2 --shift 3" in card
+        and "--temporal 0.5 --outline 2 --shift 3 --recolour 0.5" in card
         and "--init models/default/model.onnx" in card
     )
     assert str(humans) not in card  # the data root is written as $HUMANS
@@ -52,6 +52,7 @@ def test_tiny_run_of_the_default_model_script(tmp_path, humans):
     assert info["init"].startswith("model.onnx (fast") and info["config"]["temporal"] == 0.5
     assert info["config"]["outline"] == 2 and "outline term × 2" in card
     assert info["config"]["shift"] == 3 and "shift term × 3" in card
+    assert info["config"]["recolour"] == 0.5 and "50% of the crops with their RGB channels" in card
     assert set(info["monitor_subjects"]).isdisjoint(info["train_subjects"] + info["val_subjects"])
     # a walking person made by `pointlift human` trains beside the shared people, its pairs two
     # frames of a walk a step apart

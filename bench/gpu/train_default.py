@@ -176,6 +176,8 @@ def main(argv=None) -> int:
             script_default("OUTLINE"),
             "--shift",
             script_default("SHIFT"),
+            "--recolour",
+            script_default("RECOLOUR"),
             "--save-every",
             save_every,
             "--seed",

@@ -195,6 +195,8 @@ def run_meta(run: str | os.PathLike[str]) -> dict[str, Any]:
     terms = {k: v for k, v in info.get("config", {}).items() if k in EXTRA_TERMS}
     if terms:
         meta["training"]["terms"] = terms
+    if info.get("config", {}).get("recolour"):
+        meta["training"]["recolour"] = info["config"]["recolour"]
     if "dataset" in meta["training"]:  # its folder's name: the training machine's paths do not ship
         meta["training"]["dataset"] = Path(meta["training"]["dataset"]).name
     if (run / "eval.json").exists():

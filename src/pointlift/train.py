@@ -137,6 +137,10 @@ class TrainConfig:
     """Weight of the shift term: W x mean |out(input displaced by (dy, dx) px) - out(input) displaced|
     over the windows' overlap (``shift_loss``; (dy, dx) random, off the net's grid): the same scene a
     pixel further must give the same image, so a moving camera and the two eyes see no shimmer; 0 = off."""
+    recolour: float = option(0.0, metavar="P")
+    """Fraction of training crops whose RGB channels (input and target alike) are put in another order:
+    the clothes a user brings come in any colour, and a net trained on the training people's palette
+    shifts colours it never saw (the splat pass does not change a colour, so neither should the net)."""
     init: str | None = option(None, metavar="MODEL.onnx|CKPT")
     """Start from these weights: a pointlift ONNX model or a checkpoint of the same arch (e.g. the
     shipped default, to continue it under other data); default random weights."""
@@ -406,6 +410,8 @@ class Trainer:
         for flag in EXTRA_TERMS:
             if not getattr(cfg, flag) >= 0:
                 raise PointliftError(f"--{flag} {getattr(cfg, flag)}: expected a weight >= 0")
+        if not 0 <= cfg.recolour <= 1:
+            raise PointliftError(f"--recolour {cfg.recolour}: expected a fraction in [0, 1]")
         self.background = tuple(SplatParams.from_dict(manifest.splat).background)  # the splat pass's clear colour
         train_subjects, val_subjects = split_subjects(cfg.dataset, cfg.val_subjects, cfg.seed, cfg.monitor_subjects)
         cfg.val_subjects = val_subjects
@@ -426,7 +432,12 @@ class Trainer:
                 "`pointlift generate --pair-step 2`)",
             )
         self.stream = CropStream(
-            self.pairs, cfg.crop, cfg.seed, partners=cfg.temporal > 0, shift=s if cfg.shift > 0 else 0
+            self.pairs,
+            cfg.crop,
+            cfg.seed,
+            partners=cfg.temporal > 0,
+            shift=s if cfg.shift > 0 else 0,
+            recolour=cfg.recolour,
         )
         self.per_step = cfg.batch * self.world
         self.total = (

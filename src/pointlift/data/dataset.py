@@ -177,6 +177,19 @@ PARTNER_KEYS = {"input": "input2", "target": "target2", "mask": "mask2"}
 """Batch keys of the partner frame (``CropStream(partners=True)``); ``paired`` is 1.0 where there is one."""
 SHIFT_KEY = "input_shifted"
 """Batch key of the input window displaced by ``shift`` = (dy, dx) pixels (``CropStream(shift=S)``)."""
+CHANNEL_ORDERS = ((0, 2, 1), (1, 0, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0))
+"""The non-identity orders of R, G, B (``CropStream(recolour=P)``)."""
+
+
+def recolour_images(sample: dict[str, Any], order: Sequence[int]) -> dict[str, Any]:
+    """``sample`` with the RGB channels of its images (not masks, not the splat code) in ``order``."""
+    idx = [*order]
+    out = dict(sample)
+    for key in (*CROP_KEYS[:2], PARTNER_KEYS["input"], PARTNER_KEYS["target"], SHIFT_KEY):
+        if key in out:
+            t = out[key]
+            out[key] = torch.cat([t[idx], t[3:]]) if t.shape[0] > 3 else t[idx]
+    return out
 
 
 class CropStream(torch.utils.data.Dataset):
@@ -186,10 +199,20 @@ class CropStream(torch.utils.data.Dataset):
     numbers, so frame a's crops are the same with and without it. ``shift`` = S (the net's stride):
     each sample also brings its input cut ``shift`` = (dy, dx) pixels further (``SHIFT_KEY``, so that
     ``shifted[i, j] == input[i + dy, j + dx]``), (dy, dx) not both multiples of S, drawn from a
-    generator of its own so that the crops are the same with and without it."""
+    generator of its own so that the crops are the same with and without it. ``recolour`` = P: a
+    fraction P of the samples have the RGB channels of all their images in another order
+    (``CHANNEL_ORDERS``, from a generator of its own): white and black stay, a red shirt turns
+    green or blue, so the network cannot lean on the training people's palette."""
 
     def __init__(
-        self, pairs: PairDataset, crop: int, seed: int, flip: bool = True, partners: bool = False, shift: int = 0
+        self,
+        pairs: PairDataset,
+        crop: int,
+        seed: int,
+        flip: bool = True,
+        partners: bool = False,
+        shift: int = 0,
+        recolour: float = 0.0,
     ) -> None:
         if len(pairs) == 0:
             raise fail(pairs.folder / "manifest.json", "no training views")
@@ -199,7 +222,7 @@ class CropStream(torch.utils.data.Dataset):
         if shift and crop + shift > min(w, h):
             raise fail(pairs.folder / "manifest.json", f"crop {crop} + shift {shift} is larger than the images")
         self.pairs, self.crop, self.seed, self.flip, self.partners = pairs, crop, seed, flip, partners
-        self.shift = shift
+        self.shift, self.recolour = shift, recolour
         self._perms: dict[int, torch.Tensor] = {}
 
     def view_index(self, k: int) -> int:
@@ -234,6 +257,11 @@ class CropStream(torch.utils.data.Dataset):
             out = {key: t.flip(-1) for key, t in out.items()}
         if self.shift:  # mirrored, the displacement along x changes sign
             out["shift"] = torch.tensor([dy, -dx if flipped else dx])
+        if self.recolour:
+            g = torch.Generator().manual_seed(_mix(self.seed, 4, k))
+            u = torch.rand(2, generator=g)
+            if u[0] < self.recolour:
+                out = recolour_images(out, CHANNEL_ORDERS[int(u[1] * len(CHANNEL_ORDERS)) % len(CHANNEL_ORDERS)])
         out["depth"] = s["depth"]
         if self.partners:
             out["paired"] = 1.0 if partner is not None else 0.0
