@@ -185,11 +185,18 @@ man = Manifest.load(e["DATA"] + ".trainval")
 ev = json.loads((run / "eval.json").read_text())
 
 
+DEFAULTS = {"HUMANS": "../shared/data/humans", "WORK": ".cache/train_default", "OUT": "models/default"}
+
+
 def portable(text: str) -> str:
-    """Paths as any checkout sees them: the data root as $HUMANS, the work folder as $WORK."""
-    for path, name in ((e["HUMANS"], "$HUMANS"), (e["WORK"], "$WORK")):
-        for form in (str(Path(path).resolve()), path.rstrip("/")):
-            text = text.replace(form, name)
+    """Paths as any checkout sees them: the data root as $HUMANS, the work folder as $WORK, an
+    output folder outside the repository as $OUT; then the header's `VAR=$VAR` as the defaults."""
+    names = ["HUMANS", "WORK"] + ([] if Path(e["OUT"]).resolve().is_relative_to(Path.cwd()) else ["OUT"])
+    for name in names:
+        for form in (str(Path(e[name]).resolve()), e[name].rstrip("/")):
+            text = text.replace(form, f"${name}")
+    for name, default in DEFAULTS.items():
+        text = text.replace(f"`{name}=${name}`", f"`{name}={default}`")
     return text
 
 
@@ -310,7 +317,7 @@ The test people are scored at every validation too (never used for any choice) s
 - wall time: generation {int(e['T_GEN'])} s, training {int(e['T_TRAIN'])} s (this invocation; {info['wall_s']:.0f} s of training steps in total), evaluation + export {int(e['T_EVAL'])} s
 
 ## Exact commands
-From the repository root, with `HUMANS=../shared/data/humans` (the data root) and `WORK=.cache/train_default`
+From the repository root, with `HUMANS=$HUMANS` (the data root), `WORK=$WORK` and `OUT=$OUT`
 (the script's defaults), or all in one: `scripts/train_default.sh`
 ```
 {e['GEN']}

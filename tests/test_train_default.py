@@ -43,6 +43,10 @@ def test_tiny_run_of_the_default_model_script(tmp_path, humans):
         and "--init models/default/model.onnx" in card
     )
     assert str(humans) not in card  # the data root is written as $HUMANS
+    assert str(tmp_path) not in card and "--out $OUT/model.onnx" in card  # so is an output folder elsewhere
+    assert (
+        "`HUMANS=../shared/data/humans` (the data root), `WORK=.cache/train_default` and `OUT=models/default`" in card
+    )
     meta = {p.key: p.value for p in onnx.load(str(tmp_path / "model/model.onnx")).metadata_props}
     summary = json.loads(meta["pointlift.eval"])
     assert set(summary["density"]) == {"10k", "30k", "100k", "300k"}
