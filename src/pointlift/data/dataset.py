@@ -181,14 +181,18 @@ CHANNEL_ORDERS = ((0, 2, 1), (1, 0, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0))
 """The non-identity orders of R, G, B (``CropStream(recolour=P)``)."""
 
 
+IMAGE_KEYS = ("input", "target", PARTNER_KEYS["input"], PARTNER_KEYS["target"], SHIFT_KEY)
+"""The sample keys that hold images (the others: masks, displacement, depth)."""
+
+
 def recolour_images(sample: dict[str, Any], order: Sequence[int]) -> dict[str, Any]:
-    """``sample`` with the RGB channels of its images (not masks, not the splat code) in ``order``."""
-    idx = [*order]
+    """``sample`` with the RGB channels of its images in ``order`` (a fourth channel, the splat
+    code, stays where it is; masks are not images)."""
     out = dict(sample)
-    for key in (*CROP_KEYS[:2], PARTNER_KEYS["input"], PARTNER_KEYS["target"], SHIFT_KEY):
+    for key in IMAGE_KEYS:
         if key in out:
             t = out[key]
-            out[key] = torch.cat([t[idx], t[3:]]) if t.shape[0] > 3 else t[idx]
+            out[key] = t[[*order, *range(3, t.shape[0])]]
     return out
 
 

@@ -45,14 +45,15 @@ def join(parts: Sequence[str | os.PathLike[str]], out: str | os.PathLike[str]) -
             owner[s.name] = folder
     for d in ("input", "target", "mask"):
         (out / d).mkdir(parents=True, exist_ok=True)
+    root = out.resolve()
     for folder, m in zip(folders, manifests, strict=True):
+        source_root = folder.resolve()
         for v in m.views:
             for rel in (v.input, v.target, v.mask):
-                link = out / rel
-                source = folder / rel
+                link, source = out / rel, folder / rel
                 if not source.is_file():
                     raise fail(source, "missing (the dataset is incomplete)")
-                target = os.path.relpath(source.resolve(), link.parent.resolve())
+                target = os.path.relpath(source_root / rel, (root / rel).parent)
                 if link.is_symlink() and os.readlink(link) == target:
                     continue
                 if link.exists() or link.is_symlink():
