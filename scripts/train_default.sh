@@ -59,6 +59,8 @@ WALKER=${WALKER:-$HUMANS/animated/cesiumman/CesiumMan.glb}
 # moving; each camera sees its walker at its own phase and a second frame 1/72 s later
 WALKERS=${WALKERS:-6}
 WALK_DT=${WALK_DT:-0.0139}
+# the times the walk cameras pose their walker at: one cycle of `pointlift human`'s 1.2 s walk clip
+WALK_TIME=${WALK_TIME:-0,1.2}
 
 if $PY -c 'import torch,sys; sys.exit(0 if torch.cuda.is_available() else 1)'; then
   HW=cuda; : "${SIZE:=720}" "${VIEWS:=500}" "${EVAL_VIEWS:=16}" "${STEPS:=60000}" "${BATCH:=16}" "${CROP:=256}" "${LR:=5e-4}"
@@ -106,17 +108,9 @@ if [ "$WALKERS" -gt 0 ]; then
     [ -f "$w" ] || run $PL human --seed "$s" --animate walk --out "$w"
     WALKER_PATHS="$WALKER_PATHS $w"
   done
-  # every view poses its walker anew (no batch of views shares a pose): shards run side by side
-  GEN_WALK="$PL generate$WALKER_PATHS --out $WALKING --views-per-depth $WALK_VIEWS --size $SIZE --seed $SEED $VARY --frame-dt $WALK_DT --time-range 0,1.2 $SPLAT_ARG"
-  if [ "$GEN_WORKERS" -gt 1 ]; then
-    echo "+ $GEN_WALK --shard K/$GEN_WORKERS (K = 1..$GEN_WORKERS side by side)"
-    pids=()
-    for k in $(seq 1 "$GEN_WORKERS"); do $GEN_WALK --no-progress --shard "$k/$GEN_WORKERS" & pids+=($!); done
-    for pid in "${pids[@]}"; do wait "$pid"; done
-    run $PL merge "$WALKING"
-  else
-    run $GEN_WALK
-  fi
+  # every camera poses its walker at its own time: the workers pose one time each
+  GEN_WALK="$PL generate$WALKER_PATHS --out $WALKING --views-per-depth $WALK_VIEWS --size $SIZE --seed $SEED --workers $GEN_WORKERS $VARY --frame-dt $WALK_DT --time-range $WALK_TIME $SPLAT_ARG"
+  run $GEN_WALK
   run $PL join "$STILL" "$WALKING" --out "$DATA"
   GEN="$GEN
 $GEN_WALK

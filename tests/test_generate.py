@@ -2,6 +2,8 @@
 the CLI, and an integration run on real people (MakeHuman, anny, animated CesiumMan)."""
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -128,6 +130,24 @@ def test_two_workers_write_the_same_files(tmp_path, cloud_file):
     assert files_of(tmp_path / "w1") == files_of(tmp_path / "w2")
     assert (tmp_path / "w1/manifest.json").read_bytes() == (tmp_path / "w2/manifest.json").read_bytes()
     assert not [p for p in (tmp_path / "w2").rglob("*") if ".tmp" in p.name or ".scenes-" in p.name]
+
+
+def test_a_dead_worker_stops_the_job_with_one_line(tmp_path, cloud_file):
+    """Workers are spawned: from a script read on stdin they cannot start (they re-run ``__main__``
+    from its path). The job must stop with one line, where a multiprocessing.Pool started new
+    workers and waited for the lost tasks for ever."""
+    script = (
+        "from pointlift.assets import load_subject\n"
+        "from pointlift.data.generate import GenerateConfig, generate\n"
+        "from pointlift.errors import PointliftError\n"
+        f"cfg = GenerateConfig(**{SMALL!r}, input_fraction=0.25)\n"
+        "try:\n"
+        f"    generate([load_subject({str(cloud_file)!r})], {str(tmp_path / 'd')!r}, cfg, workers=2, progress=False)\n"
+        "except PointliftError as exc:\n"
+        "    print('ERROR', exc)\n"
+    )
+    proc = subprocess.run([sys.executable, "-"], input=script, capture_output=True, text=True, timeout=300)
+    assert "ERROR a render worker process died" in proc.stdout, proc.stdout + proc.stderr[-2000:]
 
 
 def test_rerun_resumes_and_refuses_other_settings(tmp_path, cloud_file):

@@ -80,6 +80,7 @@ def test_dry_run_stage_contents(dry):
     train = json.loads((out / "train_default.json").read_text())
     assert train["rows"][0]["steps done"] >= 1 and train["rows"][0]["status"] == "interrupted"  # SIGINT at budget
     assert train["train_exit"] == 130
+    assert train["walkers"] == ["walker0.glb"]  # a walking person trained beside the people, as on the CPU
     with tarfile.open(out / "train_run.tar") as tar:
         names = set(tar.getnames())
     assert {"run/last.pt", "run/run.json", "run/model.onnx", "run/eval_new/eval.json"} <= names

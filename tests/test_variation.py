@@ -149,6 +149,10 @@ def test_walk_pairs_at_every_phase(tmp_path, humans):
     assert files[f"target/{firsts[0].id}.png"] != files[f"target/{seconds[0].id}.png"]
     again = generate([load_subject(man)], tmp_path / "w2", cfg, progress=False)
     assert [v.time for v in again.views] == [v.time for v in m.views] and files_of(tmp_path / "w2") == files
+    # two workers pose the person themselves, one time each: the very same files
+    shared = generate([load_subject(man)], tmp_path / "w3", cfg, workers=2, progress=False)
+    assert shared.to_dict() == m.to_dict() and files_of(tmp_path / "w3") == files
+    assert not [p for p in (tmp_path / "w3").rglob("*") if ".scenes-" in p.name]
 
 
 def test_bad_combinations_are_one_line(tmp_path, cloud_file, capsys):

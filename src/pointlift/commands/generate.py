@@ -51,7 +51,8 @@ class GenerateJob:
     shard: tuple | None = option(None, parse=_shard, metavar="K/N")
     """Render only the K-th of N parts of the views."""
     workers: int = option(1, metavar="N")
-    """Render in N processes, each with its own GL context."""
+    """Render in N processes, each with its own GL context: a subject's views spread over them, and
+    with ``--time-range`` (a pose per camera) each process poses the subject at its views' time."""
     progress: bool = True
     """Show a progress bar (``--no-progress``: none)."""
 

@@ -58,7 +58,7 @@ from .variation import Draw, draw_cloud
 
 if TYPE_CHECKING:
     from concurrent.futures import Future
-    from multiprocessing.pool import Pool
+    from concurrent.futures import ProcessPoolExecutor
 
     from ..assets.load import Subject
     from ..assets.types import Mesh, PointCloud
@@ -590,6 +590,45 @@ def _worker_init(gl_threads: int) -> None:
     os.environ.setdefault("LP_NUM_THREADS", str(gl_threads))
 
 
+def pose(subject: Subject, scene: Scene, time: float, cfg: GenerateConfig) -> Scene:
+    """``subject`` at ``time``, sampled anew and seen from ``scene``'s centre (a walk's frames share it)."""
+    posed = prepare_scene(subject, scene.index, replace(cfg, time=time, time_range=None), scene.record.name)
+    posed.center = scene.center
+    return posed
+
+
+def render_posed(
+    renderer: Renderer, posed: Scene, jobs: list[ViewJob], cfg: GenerateConfig, out: Path, writer: PairWriter
+) -> int:
+    """Render ``jobs`` of one posed scene, then free its GPU copies (the next pose is another scene)."""
+    for job in jobs:
+        render_view(renderer, posed, job, cfg, out, writer)
+    writer.flush()
+    drawn = posed.drawn[1] if posed.drawn else None
+    for obj in (posed.sparse, posed.target_mesh, posed.target_cloud, drawn):
+        if obj is not None:
+            renderer.forget(obj)  # free its GPU copy now, not at exit
+    return len(jobs)
+
+
+def _worker_pose(task: tuple[str, Scene, list[ViewJob], GenerateConfig, str]) -> int:
+    """Pose a subject (from a pickle file) at its jobs' time and render them."""
+    subject_path, scene, jobs, cfg, out = task
+    if _WORKER.get("subject_path") != subject_path:
+        with open(subject_path, "rb") as f:
+            _WORKER["subject"] = pickle.load(f)
+        _WORKER["subject_path"] = subject_path
+    from ..splat.render import get_renderer
+
+    writer = PairWriter()
+    try:
+        time = jobs[0].record.time
+        assert time is not None  # only timed views are posed in a worker
+        return render_posed(get_renderer(), pose(_WORKER["subject"], scene, time, cfg), jobs, cfg, Path(out), writer)
+    finally:
+        writer.close()
+
+
 def _worker_render(task: tuple[str, list[ViewJob], GenerateConfig, str]) -> int:
     """Render a batch of views of one subject (the scene comes from a pickle file)."""
     scene_path, jobs, cfg, out = task
@@ -671,7 +710,7 @@ def generate(
     bar = tqdm(total=mine, desc="generate", unit="pair", disable=not progress, dynamic_ncols=True)
     views: list[ViewRecord] = []
     renderer: Renderer | None = None
-    pool: Pool | None = None
+    pool: ProcessPoolExecutor | None = None
     writer = PairWriter()
     try:
         with tempfile.TemporaryDirectory(prefix=".scenes-", dir=out) as tmp:
@@ -685,35 +724,29 @@ def generate(
                 todo = [j for j in jobs if not view_done(out, j.record)]
                 bar.update(len(jobs) - len(todo))
                 # frames of a walk (--frame-dt) pose the subject at their own time, seen from the same centre
-                for time in sorted({j.record.time for j in todo}, key=lambda t: -1.0 if t is None else t):
+                times = sorted({j.record.time for j in todo}, key=lambda t: -1.0 if t is None else t)
+                timed = [t for t in times if t is not None]
+                if workers > 1 and len(todo) > 1 and pool is None:
+                    pool = _worker_pool(workers)
+                if pool is not None and len(timed) > 1:
+                    # one pose per camera (--time-range): each worker poses the subject itself
+                    groups = [[j for j in todo if j.record.time == t] for t in timed]
+                    _pose_parallel(pool, subject, scene, groups, cfg, out, bar, tmp)
+                    times = [t for t in times if t is None]
+                for time in times:
                     at = [j for j in todo if j.record.time == time]
                     if time is None:
                         sample_input(scene, subject, cfg)
                         posed = scene
                     else:
-                        posed = prepare_scene(subject, index, replace(cfg, time=time, time_range=None), names[index])
-                        posed.center = scene.center
-                    if workers == 1 or len(at) == 1:
+                        posed = pose(subject, scene, time, cfg)
+                    if pool is None or len(at) == 1:
                         if renderer is None:
                             from ..splat.render import get_renderer
 
                             renderer = get_renderer()
-                        for job in at:
-                            render_view(renderer, posed, job, cfg, out, writer)
-                            bar.update(1)
-                        writer.flush()
-                        drawn = posed.drawn[1] if posed.drawn else None
-                        for obj in (posed.sparse, posed.target_mesh, posed.target_cloud, drawn):
-                            if obj is not None:
-                                renderer.forget(obj)  # free its GPU copy now, not at exit
+                        bar.update(render_posed(renderer, posed, at, cfg, out, writer))
                     else:
-                        if pool is None:
-                            import multiprocessing as mp
-
-                            gl_threads = max(1, (os.cpu_count() or 1) // workers)
-                            pool = mp.get_context("spawn").Pool(
-                                workers, initializer=_worker_init, initargs=(gl_threads,)
-                            )
                         _render_parallel(pool, posed, at, cfg, out, workers, bar, tmp)
                     del posed
                 del scene
@@ -721,8 +754,7 @@ def generate(
         writer.close()
         bar.close()
         if pool is not None:
-            pool.terminate()
-            pool.join()
+            pool.shutdown(wait=True, cancel_futures=True)
 
     manifest = Manifest(
         splat=cfg.splat.to_dict(),
@@ -737,8 +769,40 @@ def generate(
     return manifest
 
 
+def _worker_pool(workers: int) -> ProcessPoolExecutor:
+    """``workers`` processes, each with its own EGL context (spawned: a forked GL state is not safe)."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    gl_threads = max(1, (os.cpu_count() or 1) // workers)
+    return ProcessPoolExecutor(workers, mp.get_context("spawn"), initializer=_worker_init, initargs=(gl_threads,))
+
+
+def _run_tasks(pool: ProcessPoolExecutor, fn: Any, tasks: list, bar: Any) -> None:
+    """Run ``tasks`` on the workers, counting their views on ``bar``. A worker that dies (killed for
+    memory, crashed in its GL driver, unable to start) stops the job with one line: a
+    multiprocessing.Pool would start another and wait for the lost task for ever."""
+    from concurrent.futures import as_completed
+    from concurrent.futures.process import BrokenProcessPool
+
+    try:
+        for done in as_completed([pool.submit(fn, t) for t in tasks]):
+            bar.update(done.result())
+    except BrokenProcessPool:
+        raise PointliftError(
+            "a render worker process died (out of memory, or its GL driver failed); try --workers 1"
+        ) from None
+
+
 def _render_parallel(
-    pool: Pool, scene: Scene, todo: list[ViewJob], cfg: GenerateConfig, out: Path, workers: int, bar: Any, tmp: str
+    pool: ProcessPoolExecutor,
+    scene: Scene,
+    todo: list[ViewJob],
+    cfg: GenerateConfig,
+    out: Path,
+    workers: int,
+    bar: Any,
+    tmp: str,
 ) -> None:
     """Spread one subject's views over the worker processes (each has its own EGL context).
     A track's frames stay in one batch where they can, so its draw is made once."""
@@ -748,8 +812,27 @@ def _render_parallel(
     batch = max(1, min(16, len(todo) // (workers * 4)))
     batch += batch % 2  # the two frames of a stereo or temporal pair share a batch
     tasks = [(path, todo[i : i + batch], cfg, str(out)) for i in range(0, len(todo), batch)]
-    for done in pool.imap_unordered(_worker_render, tasks):
-        bar.update(done)
+    _run_tasks(pool, _worker_render, tasks, bar)
+    os.remove(path)
+
+
+def _pose_parallel(
+    pool: ProcessPoolExecutor,
+    subject: Subject,
+    scene: Scene,
+    groups: list[list[ViewJob]],
+    cfg: GenerateConfig,
+    out: Path,
+    bar: Any,
+    tmp: str,
+) -> None:
+    """Spread the poses of one subject over the worker processes: one task per time, each worker
+    poses and samples the subject itself (with --time-range every camera has its own time)."""
+    path = os.path.join(tmp, f"subject-{scene.index}-{next(_SCENE_FILES)}.pkl")
+    with open(path, "wb") as f:
+        pickle.dump(subject, f, protocol=pickle.HIGHEST_PROTOCOL)
+    shell = Scene(scene.record, scene.index, scene.center, None)  # what a worker needs of the scene: no mesh
+    _run_tasks(pool, _worker_pose, [(path, shell, g, cfg, str(out)) for g in groups], bar)
     os.remove(path)
 
 
