@@ -111,6 +111,21 @@ def time_workers(subj, workers: int, size: int, points: int, views: int) -> floa
         return views / (time.perf_counter() - t0)
 
 
+WALKER = HUMANS / "animated" / "cesiumman" / "CesiumMan.glb"
+
+
+def time_walk(subj, workers: int, size: int, views: int) -> float:
+    """Pairs/s of a walk run as scripts/train_default.sh renders its walkers: every camera poses the
+    body at its own time (--time-range), a second frame 1/72 s later, so no two views share a pose."""
+    cfg = GenerateConfig(
+        views_per_depth=views, depths=(2.0,), size=size, pair_step=1.0, frame_dt=0.0139, time_range=(0.0, 1.2)
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        generate([subj], tmp, cfg, workers=workers, progress=False)
+        return 2 * views / (time.perf_counter() - t0)
+
+
 def run() -> dict:
     load = os.getloadavg()[0]
     subj, what = subject()
@@ -148,6 +163,23 @@ def run() -> dict:
                 "speed vs 1 worker": pps / per_workers[1],
             }
         )
+    if WALKER.exists():
+        from pointlift.assets import load_subject
+
+        walker, walk = load_subject(WALKER), {1: [], 2: []}
+        for _ in range(rounds):
+            for w in walk:
+                walk[w].append(time_walk(walker, w, 256, wviews // 2))
+        for w, v in walk.items():
+            rows.append(
+                {
+                    "size": "256²",
+                    "input points": "100,000 (walk)",
+                    "workers": w,
+                    "pairs/s": max(v),
+                    "speed vs 1 worker": max(v) / max(walk[1]),
+                }
+            )
     renderer = get_renderer()
     return {
         "name": "pairs",
@@ -160,6 +192,8 @@ def run() -> dict:
             "the settings taking turns",
             f"worker rows: best of {rounds} whole `generate` runs of {wviews} views (sampling 100k points "
             "and process start-up included), 1 and 2 processes alternating, each with its own EGL context",
+            f"walk rows: CesiumMan, {wviews // 2} cameras each posing it at its own time with a second frame "
+            "1/72 s later (`--time-range 0,1.2 --frame-dt 0.0139 --pair-step 1`): each worker poses it itself",
             f"{os.cpu_count()} CPU cores, load average {load:.1f} at the start (other work running): "
             "read the ratios; with llvmpipe one process already uses every core, so extra workers "
             "only pay off with spare cores or on a GPU",

@@ -2,7 +2,8 @@
 # Build .gpu/, what the GPU machine lacks, to carry with `run(carry=[".gpu"])` (bench/README.md):
 #   .gpu/site/    cp312 manylinux wheels unpacked (pip install --target), versions from requirements.lock;
 #                 stlpips-pytorch without its VGG weights (59 MB; only stlpips_alex is used there)
-#   .gpu/humans/  the people the renderer tests, the pairs bench and the training stage use
+#   .gpu/humans/  the people the renderer tests, the pairs bench and the training stage use, and
+#                 walkers/: GPU_WALKERS (1) walking people of `pointlift human --animate walk`
 #   .gpu/glplan/  the browser gl engine's passes of fast and paper at 720², traced here (bench/gpu/gl_engine.py)
 #   .gpu/gl/      the glvnd EGL/GL loader .debs, unpacked there only when the image lacks libEGL.so.1
 #   .gpu/run/     (optional) a training run brought back before: bench/gpu/collect.py puts it there
@@ -63,6 +64,12 @@ if [ "$PART" = all ] || [ "$PART" = humans ]; then
     mkdir -p ".gpu/humans/$(dirname "$p")"
     cp -r "$HUMANS/$p" ".gpu/humans/$p"
     [ "${p##*.}" = glb ] && cp "$HUMANS/${p%.glb}.json" ".gpu/humans/$(dirname "$p")/" 2>/dev/null || true
+  done
+  # walking people for bench/gpu/train_default.py (anny is not installed there): as many as fit
+  mkdir -p .gpu/humans/walkers
+  for s in $(seq 0 $((${GPU_WALKERS:-1} - 1))); do
+    ANNY_CACHE_DIR=${ANNY_CACHE_DIR:-$PWD/.cache/anny} ${PY:-.venv/bin/python} -m pointlift.cli human \
+      --seed "$s" --animate walk --out ".gpu/humans/walkers/walker$s.glb" >/dev/null
   done
 fi
 

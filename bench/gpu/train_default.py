@@ -135,6 +135,37 @@ def main(argv=None) -> int:
         *script_default("VARY").split(),  # the viewer's conditions, as the CPU-trained default
         timeout=max(30, st.left() * 0.4),
     )
+    walkers = sorted((humans_dir() / "walkers").glob("*.glb"))  # pack.sh makes them
+    if st.dry and not walkers:  # here anny is installed: one walker made on the spot
+        walkers = [work / "walker0.glb"]
+        cli("human", "--seed", 0, "--animate", "walk", "--out", walkers[0], timeout=600)
+    if walkers:  # beside the people, as scripts/train_default.sh: each camera its own phase of the walk
+        walking = work / f"walk_{size}_{len(walkers)}"
+        cli(
+            "generate",
+            *walkers,
+            "--out",
+            walking,
+            "--views-per-depth",
+            max(1, views // 2),
+            "--size",
+            size,
+            "--depths",
+            depths,
+            "--seed",
+            0,
+            "--workers",
+            1 if st.dry else min(8, os.cpu_count() or 1),
+            *script_default("VARY").split(),
+            "--frame-dt",
+            script_default("WALK_DT"),
+            "--time-range",
+            script_default("WALK_TIME"),
+            timeout=max(30, st.left() * 0.3),
+        )
+        cli("join", data, walking, "--out", f"{data}_walk", timeout=120)
+        data = Path(f"{data}_walk")
+        st.extra["walkers"] = [w.name for w in walkers]
     subprocess.run(
         [sys.executable, "-m", "pointlift.data.split", data, "--test", ",".join(test)],
         cwd=REPO,
