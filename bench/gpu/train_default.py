@@ -117,52 +117,23 @@ def main(argv=None) -> int:
     st.extra.update({"subjects": [p.name for p in subjects], "val_subjects": val, "test_subjects": test})
 
     t = st.left()
-    cli(
-        "generate",
-        *subjects,
-        "--out",
-        data,
-        "--views-per-depth",
-        views,
-        "--size",
-        size,
-        "--depths",
-        depths,
-        "--seed",
-        0,
-        "--workers",
-        1 if st.dry else min(8, os.cpu_count() or 1),
-        *script_default("VARY").split(),  # the viewer's conditions, as the CPU-trained default
-        timeout=max(30, st.left() * 0.4),
-    )
+    workers = 1 if st.dry else min(8, os.cpu_count() or 1)
+
+    def generate(paths: list[Path], out: Path, per_depth: int, share: float, *extra: str) -> None:
+        """`pointlift generate` under the viewer's conditions, as the CPU-trained default."""
+        args = ["--views-per-depth", per_depth, "--size", size, "--depths", depths, "--seed", 0, "--workers", workers]
+        cli("generate", *paths, "--out", out, *args, *script_default("VARY").split(), *extra,
+            timeout=max(30, st.left() * share))  # fmt: skip
+
+    generate(subjects, data, views, 0.4)
     walkers = sorted((humans_dir() / "walkers").glob("*.glb"))  # pack.sh makes them
     if st.dry and not walkers:  # here anny is installed: one walker made on the spot
         walkers = [work / "walker0.glb"]
         cli("human", "--seed", 0, "--animate", "walk", "--out", walkers[0], timeout=600)
     if walkers:  # beside the people, as scripts/train_default.sh: each camera its own phase of the walk
         walking = work / f"walk_{size}_{len(walkers)}"
-        cli(
-            "generate",
-            *walkers,
-            "--out",
-            walking,
-            "--views-per-depth",
-            max(1, views // 2),
-            "--size",
-            size,
-            "--depths",
-            depths,
-            "--seed",
-            0,
-            "--workers",
-            1 if st.dry else min(8, os.cpu_count() or 1),
-            *script_default("VARY").split(),
-            "--frame-dt",
-            script_default("WALK_DT"),
-            "--time-range",
-            script_default("WALK_TIME"),
-            timeout=max(30, st.left() * 0.3),
-        )
+        walk = ("--frame-dt", script_default("WALK_DT"), "--time-range", script_default("WALK_TIME"))
+        generate(walkers, walking, max(1, views // 2), 0.3, *walk)
         cli("join", data, walking, "--out", f"{data}_walk", timeout=120)
         data = Path(f"{data}_walk")
         st.extra["walkers"] = [w.name for w in walkers]
