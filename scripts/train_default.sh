@@ -38,8 +38,10 @@ TEMPORAL=${TEMPORAL:-0.5}
 # stereo slightly, for 0.012-0.020 of ST-LPIPS at 100k/300k (10k/30k equal); the shipped model's card
 OUTLINE=${OUTLINE:-10}
 # the shift term (train --shift W, bench/shift.py): the same crop cut off the fast net's 8-px grid must
-# give the same image (what a turning camera and each eye see)
-SHIFT=${SHIFT:-0}
+# give the same image (what a turning camera and each eye see). x10 cost ~0.07 of ST-LPIPS in 900 steps;
+# x1 for 1000 steps from the previous default brought stereo at 6 m from 1.027 to 0.979 of the input's
+# and orbit flicker 0.868/0.879 -> 0.860/0.866, ST-LPIPS equal or lower at every density (the card)
+SHIFT=${SHIFT:-1}
 # the share of training crops with their RGB channels in another order (train --recolour P): the
 # training people's palette is narrow (suits, denim, skin) and a model trained on it alone darkened
 # the red shirt of a walking person it never saw to 1.8x the input's L1
@@ -173,6 +175,8 @@ from pointlift.data.manifest import Manifest
 e = os.environ
 run, out = Path(e["RUN"]), Path(e["OUT"])
 info = json.loads((run / "run.json").read_text())
+# a run stopped early (Ctrl-C saves it) says so: steps done of those planned
+steps_done = f"{info['step']} steps" if info["step"] == info["steps"] else f"{info['step']} of {info['steps']} planned steps"
 from pointlift.model_meta import read_metadata
 layout = read_metadata(out / "model.onnx")["layout"]
 man = Manifest.load(e["DATA"] + ".trainval")
@@ -306,7 +310,7 @@ The test people are scored at every validation too (never used for any choice) s
 ## Training
 - loss `{info['loss']}` + temporal term × {info['config'].get('temporal', 0)} + outline term × {info['config'].get('outline', 0)} + shift term × {info['config'].get('shift', 0)}; {info['config'].get('recolour', 0):.0%} of the crops with their RGB channels in another order; Adam lr {info['lr']} ({info['config'].get('schedule', 'constant')} schedule), batch {info['batch']} × {info['world_size']} process(es), crops {info['crop']} px
 - started from: {info.get('init') or 'random weights'}
-- {info['step']} steps ({info['epochs']} epochs over {info['train_views']} training views); best validation step {info['best_step']} (ST-LPIPS {info['best_val']:.4f} vs input {info['val_baseline']:.4f})
+- {steps_done} ({info['epochs'] * info['step'] / info['steps']:.2f} epochs over {info['train_views']} training views; {info['status']}); best validation step {info['best_step']} (ST-LPIPS {info['best_val']:.4f} vs input {info['val_baseline']:.4f})
 - hardware: {info['hardware']} ({e['HW']})
 - wall time: generation {int(e['T_GEN'])} s, training {int(e['T_TRAIN'])} s (this invocation; {info['wall_s']:.0f} s of training steps in total), evaluation + export {int(e['T_EVAL'])} s
 
