@@ -102,13 +102,17 @@ def time_pairs(subj, sizes, point_counts, reps: int) -> dict:
     return {key: {name: statistics.median(v) for name, v in st.items()} for key, st in stages.items()}
 
 
-def time_workers(subj, workers: int, size: int, points: int, views: int) -> float:
+def time_generate(subj, cfg: GenerateConfig, workers: int) -> float:
     """Wall-clock pairs/s of a whole `generate` run (sampling and process start included)."""
-    cfg = GenerateConfig(views_per_depth=views, depths=(2.0,), size=size, input_points=points)
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        generate([subj], tmp, cfg, workers=workers, progress=False)
-        return views / (time.perf_counter() - t0)
+        pairs = len(generate([subj], tmp, cfg, workers=workers, progress=False).views)
+        return pairs / (time.perf_counter() - t0)
+
+
+def time_workers(subj, workers: int, size: int, points: int, views: int) -> float:
+    cfg = GenerateConfig(views_per_depth=views, depths=(2.0,), size=size, input_points=points)
+    return time_generate(subj, cfg, workers)
 
 
 WALKER = HUMANS / "animated" / "cesiumman" / "CesiumMan.glb"
@@ -120,10 +124,7 @@ def time_walk(subj, workers: int, size: int, views: int) -> float:
     cfg = GenerateConfig(
         views_per_depth=views, depths=(2.0,), size=size, pair_step=1.0, frame_dt=0.0139, time_range=(0.0, 1.2)
     )
-    with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        generate([subj], tmp, cfg, workers=workers, progress=False)
-        return 2 * views / (time.perf_counter() - t0)
+    return time_generate(subj, cfg, workers)
 
 
 def run() -> dict:

@@ -590,6 +590,15 @@ def _worker_init(gl_threads: int) -> None:
     os.environ.setdefault("LP_NUM_THREADS", str(gl_threads))
 
 
+def _worker_load(path: str) -> Any:
+    """The object pickled at ``path``, read once per worker (a new path: a new object)."""
+    if _WORKER.get("path") != path:
+        with open(path, "rb") as f:
+            _WORKER["object"] = pickle.load(f)
+        _WORKER["path"] = path
+    return _WORKER["object"]
+
+
 def pose(subject: Subject, scene: Scene, time: float, cfg: GenerateConfig) -> Scene:
     """``subject`` at ``time``, sampled anew and seen from ``scene``'s centre (a walk's frames share it)."""
     posed = prepare_scene(subject, scene.index, replace(cfg, time=time, time_range=None), scene.record.name)
@@ -614,17 +623,14 @@ def render_posed(
 def _worker_pose(task: tuple[str, Scene, list[ViewJob], GenerateConfig, str]) -> int:
     """Pose a subject (from a pickle file) at its jobs' time and render them."""
     subject_path, scene, jobs, cfg, out = task
-    if _WORKER.get("subject_path") != subject_path:
-        with open(subject_path, "rb") as f:
-            _WORKER["subject"] = pickle.load(f)
-        _WORKER["subject_path"] = subject_path
+    subject = _worker_load(subject_path)
     from ..splat.render import get_renderer
 
     writer = PairWriter()
     try:
         time = jobs[0].record.time
         assert time is not None  # only timed views are posed in a worker
-        return render_posed(get_renderer(), pose(_WORKER["subject"], scene, time, cfg), jobs, cfg, Path(out), writer)
+        return render_posed(get_renderer(), pose(subject, scene, time, cfg), jobs, cfg, Path(out), writer)
     finally:
         writer.close()
 
@@ -632,17 +638,14 @@ def _worker_pose(task: tuple[str, Scene, list[ViewJob], GenerateConfig, str]) ->
 def _worker_render(task: tuple[str, list[ViewJob], GenerateConfig, str]) -> int:
     """Render a batch of views of one subject (the scene comes from a pickle file)."""
     scene_path, jobs, cfg, out = task
-    if _WORKER.get("path") != scene_path:
-        with open(scene_path, "rb") as f:
-            _WORKER["scene"] = pickle.load(f)
-        _WORKER["path"] = scene_path
+    scene = _worker_load(scene_path)
     from ..splat.render import get_renderer
 
     renderer = get_renderer()
     writer = PairWriter()
     try:
         for job in jobs:
-            render_view(renderer, _WORKER["scene"], job, cfg, Path(out), writer)
+            render_view(renderer, scene, job, cfg, Path(out), writer)
     finally:
         writer.close()
     return len(jobs)
