@@ -7,7 +7,10 @@
 # Two disjoint sets of people never train: VAL_SUBJECTS choose the checkpoint,
 # TEST_SUBJECTS (at least one MakeHuman person and one anny body) are only evaluated (and
 # monitored during training, never used for any choice, so the card can show whether the
-# validation people predict them). The same script
+# validation people predict them). Both are scored as the card's density table is: each camera
+# at 10 k, 30 k, 100 k and 300 k points, model / input per density, the mean over densities
+# (a mean of raw ST-LPIPS over the training pairs' validation views moved against the test
+# people's: Pearson -0.46 over the previous default's validations). The same script
 # makes a modest run on CPU and the full run on a CUDA machine (sizes below); every
 # size can be set from the environment, e.g.
 #   STEPS=200 SIZE=128 VIEWS=4 scripts/train_default.sh        # quick look
@@ -65,16 +68,17 @@ WALK_DT=${WALK_DT:-0.0139}
 WALK_TIME=${WALK_TIME:-0,1.2}
 
 if $PY -c 'import torch,sys; sys.exit(0 if torch.cuda.is_available() else 1)'; then
-  HW=cuda; : "${SIZE:=720}" "${VIEWS:=500}" "${EVAL_VIEWS:=16}" "${STEPS:=60000}" "${BATCH:=16}" "${CROP:=256}" "${LR:=5e-4}"
+  HW=cuda; : "${SIZE:=720}" "${VIEWS:=500}" "${EVAL_VIEWS:=16}" "${STEPS:=60000}" "${BATCH:=16}" "${CROP:=256}" "${LR:=5e-4}" "${VAL_VIEWS:=96}"
 else
   # two one-thread gloo processes of batch 4 (global batch 8) train ~25 % faster than one
   # process on two threads; validation every 1000 steps keeps its share of the time small
   HW=cpu;  : "${SIZE:=720}" "${VIEWS:=16}" "${EVAL_VIEWS:=4}" "${STEPS:=6000}" "${BATCH:=4}" "${CROP:=128}" "${LR:=5e-4}" \
              "${NPROC:=$(( $(nproc) >= 2 ? 2 : 1 ))}" "${SAVE_EVERY:=1000}" \
-             "${EVAL_CAP:=48}"  # views scored per eval set (density: twice): ST-LPIPS of a 720² view takes seconds
+             "${EVAL_CAP:=48}" \
+             "${VAL_VIEWS:=32}"  # views scored per eval set (density: twice) and per validation: ST-LPIPS of a 720² view takes seconds
 fi
 if [ "${TINY:-0}" = 1 ]; then  # a few minutes end to end: proves the pipeline, not the model
-  SIZE=64 VIEWS=1 EVAL_VIEWS=1 STEPS=4 BATCH=2 CROP=32 NPROC=1 SAVE_EVERY=1 WALKERS=1 WALK_VIEWS=1
+  SIZE=64 VIEWS=1 EVAL_VIEWS=1 STEPS=4 BATCH=2 CROP=32 NPROC=1 SAVE_EVERY=1 WALKERS=1 WALK_VIEWS=1 VAL_VIEWS=4
   TEST_SUBJECTS=m_young_caucasian_tall,anny_m_young_african_muscular
   VAL_SUBJECTS=f_old_caucasian_slim,anny_child
   SUBJECTS=${SUBJECTS:-"$HUMANS/makehuman/f_old_caucasian_slim $HUMANS/makehuman/f_young_asian $HUMANS/makehuman/m_young_caucasian_tall $HUMANS/anny/anny_child.glb $HUMANS/anny/anny_f_young_caucasian.glb $HUMANS/anny/anny_m_young_african_muscular.glb"}
@@ -93,7 +97,9 @@ SAVE_EVERY=${SAVE_EVERY:-$(( STEPS / 20 > 0 ? STEPS / 20 : 1 ))}
 mkdir -p "$WORK" "$OUT"
 T0=$(date +%s)
 subject_path() { case $1 in anny_*) echo "$HUMANS/anny/$1.glb" ;; *) echo "$HUMANS/makehuman/$1" ;; esac; }
-TEST_PATHS=$(for n in ${TEST_SUBJECTS//,/ }; do subject_path "$n"; done | tr '\n' ' ')
+paths_of() { for n in ${1//,/ }; do subject_path "$n"; done | tr '\n' ' '; }
+TEST_PATHS=$(paths_of "$TEST_SUBJECTS")
+VAL_PATHS=$(paths_of "$VAL_SUBJECTS")
 run() { echo "+ $*"; "$@"; }
 
 # one GL context per core, at most 8 (the files are the same for any count: tests/test_generate.py)
@@ -124,10 +130,12 @@ SPLIT="$PL split $DATA --test $TEST_SUBJECTS"
 run $SPLIT
 # evaluation sets of the test people, other cameras (seed + 1): every camera at four densities;
 # orbits at 1 and 2 m turning 0.5 degrees a frame; a walking person seen by a still camera at
-# 72 Hz; stereo pairs 63 mm apart
+# 72 Hz; stereo pairs 63 mm apart; and the validation people's cameras at the same four densities
 ES=$((SEED + 1))
+LEVELS="--points-levels 10000,30000,100000,300000"
 GEN_EVAL=(
-  "$PL generate $TEST_PATHS --out $EV/density --views-per-depth $EVAL_VIEWS --size $SIZE --seed $ES --points-levels 10000,30000,100000,300000 $SPLAT_ARG"
+  "$PL generate $TEST_PATHS --out $EV/density --views-per-depth $EVAL_VIEWS --size $SIZE --seed $ES $LEVELS --workers $GEN_WORKERS $SPLAT_ARG"
+  "$PL generate $VAL_PATHS --out $EV/val-density --views-per-depth $EVAL_VIEWS --size $SIZE --seed $ES $LEVELS --workers $GEN_WORKERS $SPLAT_ARG"
   "$PL generate $TEST_PATHS --out $EV/orbit --views-per-depth $ORBIT_FRAMES --depths 1,2 --size $SIZE --seed $ES --orbit 0.5 $SPLAT_ARG"
   "$PL generate $WALKER --out $EV/walk --views-per-depth $ORBIT_FRAMES --depths 1,2 --size $SIZE --seed $ES --orbit 0 --frame-dt 0.0139 $SPLAT_ARG"
   "$PL generate $TEST_PATHS --out $EV/stereo --views-per-depth $EVAL_VIEWS --size $SIZE --seed $ES --stereo 0.063 $SPLAT_ARG"
@@ -136,7 +144,7 @@ for g in "${GEN_EVAL[@]}"; do run $g; done
 T1=$(date +%s)
 
 # 2. train (resumes an existing run); starts from INIT's weights when given
-TRAIN_ARGS="$DATA --out $RUN --arch fast --loss $LOSS --steps $STEPS --batch $BATCH --crop $CROP --lr $LR --val-subjects $VAL_SUBJECTS --monitor-subjects $TEST_SUBJECTS --temporal $TEMPORAL --outline $OUTLINE --shift $SHIFT --recolour $RECOLOUR --save-every $SAVE_EVERY --seed $SEED"
+TRAIN_ARGS="$DATA --out $RUN --arch fast --loss $LOSS --steps $STEPS --batch $BATCH --crop $CROP --lr $LR --val-subjects $VAL_SUBJECTS --val-data $EV/val-density --monitor-subjects $TEST_SUBJECTS --monitor-data $EV/density --val-views $VAL_VIEWS --temporal $TEMPORAL --outline $OUTLINE --shift $SHIFT --recolour $RECOLOUR --save-every $SAVE_EVERY --seed $SEED"
 [ -n "$ARCH_KWARGS" ] && TRAIN_ARGS="$TRAIN_ARGS --arch-kwargs $ARCH_KWARGS"
 [ -n "$INIT" ] && TRAIN_ARGS="$TRAIN_ARGS --init $INIT"
 [ -f "$RUN/last.pt" ] && TRAIN_ARGS="$TRAIN_ARGS --resume"
@@ -231,26 +239,25 @@ for depth, blk in motion["stereo"].get("stereo", {}).items():
     rows.append(f"| stereo, {depth}: output / input | {blk['ratio']:.3f} | ≤ 1.0 | {verdict(blk['ratio'], 1.0)} |")
 acceptance = "\n".join(["| figure | measured | target | met |", "|---|---|---|---|", *rows])
 
-# does validation predict the test people? their ST-LPIPS ratios at every validation step
+# does validation predict the test people? both scores at every validation step
 import csv
 
+from pointlift.train import ratio_curve
+
 with open(run / "log.csv", newline="") as f:
-    log = [r for r in csv.DictReader(f) if r.get("val_stlpips_alex") and r.get("monitor_stlpips_alex")]
+    rows = list(csv.DictReader(f))
+val_curve, mon_curve = dict(ratio_curve(rows, info, "val")), dict(ratio_curve(rows, info, "monitor"))
+both = [(s, val_curve[s], mon_curve[s]) for s in val_curve if s in mon_curve]
 curve = ""
-if log and info.get("monitor_baseline"):
-    vb, mb = info["val_baseline"], info["monitor_baseline"]
-    pick = log if len(log) <= 8 else [log[round(i * (len(log) - 1) / 7)] for i in range(8)]
+if both:
+    pick = both if len(both) <= 8 else [both[round(i * (len(both) - 1) / 7)] for i in range(8)]
     lines = ["| step | validation / input | test people / input |", "|---|---|---|"]
-    lines += [
-        f"| {r['step']} | {float(r['val_stlpips_alex']) / vb:.3f}× | {float(r['monitor_stlpips_alex']) / mb:.3f}× |"
-        for r in pick
-    ]
-    if len(log) >= 3:
+    lines += [f"| {s} | {v:.3f}× | {m:.3f}× |" for s, v, m in pick]
+    if len(both) >= 3:
         import numpy as np
 
-        v = np.array([float(r["val_stlpips_alex"]) for r in log])
-        m = np.array([float(r["monitor_stlpips_alex"]) for r in log])
-        lines += ["", f"Pearson correlation of the two over all {len(log)} validations: {np.corrcoef(v, m)[0, 1]:.2f}."]
+        v, m = np.array([b[1] for b in both]), np.array([b[2] for b in both])
+        lines += ["", f"Pearson correlation of the two over all {len(both)} validations: {np.corrcoef(v, m)[0, 1]:.2f}."]
     curve = "\n".join(lines)
 
 walking = ""
@@ -293,7 +300,9 @@ The input | output | target grids and the frame strips (`grid.png`, `strip.png`)
 
 ## Does validation predict the test people?
 
-The test people are scored at every validation too (never used for any choice) so that this can be seen:
+The test people are scored at every validation too (never used for any choice) so that this can be seen.
+Both on cameras of their own, each at 10 k, 30 k, 100 k and 300 k points: ST-LPIPS model / input per density,
+the mean over the four (`pointlift.train.density_ratio`):
 
 {curve or '(no monitored validations in this run)'}
 
@@ -310,7 +319,7 @@ The test people are scored at every validation too (never used for any choice) s
 ## Training
 - loss `{info['loss']}` + temporal term × {info['config'].get('temporal', 0)} + outline term × {info['config'].get('outline', 0)} + shift term × {info['config'].get('shift', 0)}; {info['config'].get('recolour', 0):.0%} of the crops with their RGB channels in another order; Adam lr {info['lr']} ({info['config'].get('schedule', 'constant')} schedule), batch {info['batch']} × {info['world_size']} process(es), crops {info['crop']} px
 - started from: {info.get('init') or 'random weights'}
-- {steps_done} ({info['epochs'] * info['step'] / info['steps']:.2f} epochs over {info['train_views']} training views; {info['status']}); best validation step {info['best_step']} (ST-LPIPS {info['best_val']:.4f} vs input {info['val_baseline']:.4f})
+- {steps_done} ({info['epochs'] * info['step'] / info['steps']:.2f} epochs over {info['train_views']} training views; {info['status']}); best validation step {info['best_step']} (ST-LPIPS {info['best_val']:.3f}× the input's, mean over densities)
 - hardware: {info['hardware']} ({e['HW']})
 - wall time: generation {int(e['T_GEN'])} s, training {int(e['T_TRAIN'])} s (this invocation; {info['wall_s']:.0f} s of training steps in total), evaluation + export {int(e['T_EVAL'])} s
 

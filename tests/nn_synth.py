@@ -37,12 +37,12 @@ def _blobs(rng, size, scale):
     return img, mask
 
 
-def _dots(rng, target, mask, depth):
+def _dots(rng, target, mask, depth, cover=0.25):
     _h, _w = mask.shape
     out = np.ones((*target.shape[:2], 4), np.float32)
     out[..., 3] = 0
     dot = max(1, int(round(3 / depth)))
-    n = int(mask.sum() * 0.25 / (dot * dot))
+    n = int(mask.sum() * cover / (dot * dot))
     ys, xs = np.nonzero(mask)
     pick = rng.integers(0, len(ys), size=max(n, 1))
     for y, x in zip(ys[pick], xs[pick]):
@@ -64,50 +64,60 @@ def make_dataset(
     cast: bool = False,
     pairs: bool = False,
     code: bool = False,
+    levels: tuple[int, ...] = (),
 ) -> Path:
     """Write the dataset to ``folder`` and return it. ``cast``: the input is the target
     under a grey colour cast instead of dots (a trivially learnable task). ``pairs``: every
     view is a two-frame track (like ``generate --pair-step``): frame 1 (id ``..._b``) is frame 0
     with input, target and mask all shifted 2 px to the right (a small, consistent motion).
-    ``code``: inputs keep an alpha channel, a splat code (0 off the dots), as generated inputs do."""
+    ``code``: inputs keep an alpha channel, a splat code (0 off the dots), as generated inputs do.
+    ``levels``: every camera at these input point counts (like ``generate --points-levels``; ids end
+    ``_p<points>``), more points covering more of the target."""
     folder = Path(folder)
     for sub in ("input", "target", "mask"):
         (folder / sub).mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(seed)
-    man = Manifest(
-        splat=SplatParams().to_dict(), size=[size, size], fov_y_deg=50.0, input_points={"fraction": 0.1}, seed=seed
-    )
+    points = {"levels": list(levels)} if levels else {"fraction": 0.1}
+    man = Manifest(splat=SplatParams().to_dict(), size=[size, size], fov_y_deg=50.0, input_points=points, seed=seed)
     f = size / 2 / np.tan(np.radians(25))
     for name in subjects:
         man.subjects.append(SubjectRecord(name=name, source=f"synthetic:{name}", kind="mesh", licence="CC0-1.0"))
         for depth in DEPTHS:
             for j in range(views_per_depth):
                 target, mask = _blobs(rng, size, scale=min(1.0, 1.5 / depth))
-                inp = np.dstack([0.6 * target + 0.2, np.ones_like(mask)]) if cast else _dots(rng, target, mask, depth)
-                inp = inp if code else inp[..., :3]
-                frames = [("", 0)] + ([("_b", 2)] if pairs else [])
-                for frame, (suffix, shift) in enumerate(frames):
-                    vid = f"{name}_{int(depth)}m_{j}{suffix}"
-                    _png(folder / "target" / f"{vid}.png", np.roll(target, shift, axis=1))
-                    _png(folder / "input" / f"{vid}.png", np.roll(inp, shift, axis=1))
-                    m = (np.roll(mask, shift, axis=1) * 255).astype(np.uint8)
-                    Image.fromarray(m).save(folder / "mask" / f"{vid}.png")
-                    man.views.append(
-                        ViewRecord(
-                            id=vid,
-                            subject=name,
-                            depth=depth,
-                            azimuth=float(j * 90),
-                            elevation=0.0,
-                            intrinsics=[[f, 0, size / 2], [0, f, size / 2], [0, 0, 1]],
-                            extrinsics=np.eye(4).tolist(),
-                            input=f"input/{vid}.png",
-                            target=f"target/{vid}.png",
-                            mask=f"mask/{vid}.png",
-                            track=f"{name}_{int(depth)}m_{j}" if pairs else "",
-                            frame=frame,
-                        )
+                for level in levels or [None]:
+                    cover = 0.25 * level / max(levels) if level else 0.25
+                    inp = (
+                        np.dstack([0.6 * target + 0.2, np.ones_like(mask)])
+                        if cast
+                        else _dots(rng, target, mask, depth, cover)
                     )
+                    inp = inp if code else inp[..., :3]
+                    frames = [("", 0)] + ([("_b", 2)] if pairs else [])
+                    base = f"{name}_{int(depth)}m_{j}" + (f"_p{level}" if level else "")
+                    for frame, (suffix, shift) in enumerate(frames):
+                        vid = base + suffix
+                        _png(folder / "target" / f"{vid}.png", np.roll(target, shift, axis=1))
+                        _png(folder / "input" / f"{vid}.png", np.roll(inp, shift, axis=1))
+                        m = (np.roll(mask, shift, axis=1) * 255).astype(np.uint8)
+                        Image.fromarray(m).save(folder / "mask" / f"{vid}.png")
+                        man.views.append(
+                            ViewRecord(
+                                id=vid,
+                                subject=name,
+                                depth=depth,
+                                azimuth=float(j * 90),
+                                elevation=0.0,
+                                intrinsics=[[f, 0, size / 2], [0, f, size / 2], [0, 0, 1]],
+                                extrinsics=np.eye(4).tolist(),
+                                input=f"input/{vid}.png",
+                                target=f"target/{vid}.png",
+                                mask=f"mask/{vid}.png",
+                                track=base if pairs else "",
+                                frame=frame,
+                                points=level,
+                            )
+                        )
     man.save(folder)
     return folder
 

@@ -58,6 +58,16 @@ def test_tiny_run_of_the_default_model_script(tmp_path, humans):
     assert info["config"]["shift"] == 3 and "shift term × 3" in card
     assert info["config"]["recolour"] == 0.5 and "50% of the crops with their RGB channels" in card
     assert set(info["monitor_subjects"]).isdisjoint(info["train_subjects"] + info["val_subjects"])
+    # validation and test people are scored on cameras of their own at the four densities, best.pt on the ratio
+    assert info["val_data"].endswith("val-density") and info["monitor_data"].endswith("density")
+    assert {v.split("_d")[0] for v in info["val_views"]} <= set(info["val_subjects"]) and info[
+        "val_score"
+    ] == "density_ratio"
+    assert {v.rsplit("_p", 1)[1] for v in info["val_views"]} == {"10000", "30000", "100000", "300000"}
+    assert (
+        "--val-data $WORK/eval_64_1/val-density" in card
+        and "| step | validation / input | test people / input |" in card
+    )
     # a walking person made by `pointlift human` trains beside the shared people, its pairs two
     # frames of a walk a step apart
     assert "walker0" in info["train_subjects"] and "walking people: 1 made by" in card

@@ -227,7 +227,7 @@ def main(argv=None) -> int:
             "status": info.get("status"),
             "batch × crop": f"{batch} × {crop}²",
             "train s (total)": info.get("wall_s"),
-            "best val ST-LPIPS": info.get("best_val"),
+            "best val ST-LPIPS / input": info.get("best_val"),
             "test ST-LPIPS / input": evals.get("new"),
         }
     )

@@ -32,7 +32,7 @@ import torch
 
 from .atomic import atomic_path, atomic_write
 from .config_cli import option
-from .data.dataset import PairDataset, spread_over_depths
+from .data.dataset import PairDataset, has_levels, spread_over_depths
 from .errors import fail
 from .model_meta import validate_model
 from .nn import metrics as M
@@ -108,13 +108,14 @@ def _units(views: list) -> list[list[int]]:
     return [sorted(u, key=lambda i: (views[i].frame, views[i].id)) for u in units.values()]
 
 
-def choose_units(views: list, n: int | None) -> list[list[int]]:
+def choose_units(views: list, n: int | None, levels: bool = False) -> list[list[int]]:
     """Whole tracks (and lone views) to evaluate: all when ``n`` is None, else taken round-robin over depths
     and, within a depth, over subjects until at least ``n`` views (exactly ``spread_over_depths`` when
-    there are no tracks), so a sequence or stereo pair is never scored in part."""
+    there are no tracks, over densities too with ``levels``), so a sequence or stereo pair is never
+    scored in part."""
     units = _units(views)
     if all(len(u) == 1 for u in units):
-        return [[i] for i in spread_over_depths(views, n)]
+        return [[i] for i in spread_over_depths(views, n, levels)]
     if n is None:
         return units
     by_depth: dict[float, list[list[int]]] = {}
@@ -212,7 +213,8 @@ def evaluate(
     pairs = PairDataset(dataset, subjects, channels=meta["input_channels"])
     if len(pairs) == 0:
         raise fail(Path(dataset) / "manifest.json", "no views to evaluate")
-    units = choose_units(pairs.views, views)
+    levels = has_levels(pairs.manifest)
+    units = choose_units(pairs.views, views, levels)
     idx = [i for u in units for i in u]
     try:
         sess = ort.InferenceSession(str(onnx_path), providers=["CPUExecutionProvider"])
@@ -229,7 +231,7 @@ def evaluate(
     scores: dict[str, dict[str, list[float]]] = {"baseline": {n: [] for n in names}, "model": {n: [] for n in names}}
     seen_depths: list[float] = []
     seen_points: list[int | None] = []
-    grid_pick = {idx[k] for k in spread_over_depths([pairs.views[i] for i in idx], GRID_ROWS)}
+    grid_pick = {idx[k] for k in spread_over_depths([pairs.views[i] for i in idx], GRID_ROWS, levels)}
     grid = []
     # motion pairs: (kind, depth, twarp(input), twarp(output)); kind "temporal" (eye 0) or "stereo"
     motion: list[tuple[str, float, float, float]] = []

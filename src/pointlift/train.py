@@ -14,6 +14,11 @@ Design choices:
   views spread over the depths; ``best.pt`` is chosen on it. ``--monitor-subjects``
   are scored the same way at each validation but never choose a checkpoint: the
   curve of both shows whether validation progress predicts held-out people.
+  ``--val-data`` / ``--monitor-data`` score them on their own datasets instead, e.g.
+  every camera at the model card's four densities. The score is ``density_ratio``:
+  the model card's density table (ST-LPIPS model / input per input density) averaged
+  over the densities; a mean of raw ST-LPIPS is ruled by the sparsest views and, on
+  the default run, moved against the test people's (Pearson -0.46).
 - Tracks count once (frame 0; ``PairDataset(first_frames=True)``) in training,
   validation and monitoring. ``--temporal W`` adds W x ``temporal_loss`` between
   frame 0 and frame 1 of each pair, both through one forward; the image loss
@@ -58,7 +63,16 @@ from typing import IO, Literal, cast
 import numpy as np
 import torch
 
-from .data.dataset import PARTNER_KEYS, SHIFT_KEY, CropStream, PairDataset, StepSampler, spread_over_depths, subjects_of
+from .data.dataset import (
+    PARTNER_KEYS,
+    SHIFT_KEY,
+    CropStream,
+    PairDataset,
+    StepSampler,
+    has_levels,
+    spread_over_depths,
+    subjects_of,
+)
 from .atomic import atomic_json, atomic_path
 from .config_cli import option
 from .data.manifest import Manifest
@@ -70,6 +84,8 @@ from .nn.losses import DEFAULT_LOSS, EXTRA_TERMS, Loss, outline_loss, shift_loss
 from .splat.params import SplatParams
 
 VAL_METRIC = "stlpips_alex"
+VAL_SCORE = "density_ratio"
+"""What best.pt is chosen on (``density_ratio`` of VAL_METRIC); recorded in run.json."""
 
 
 def _subject_list(text: str) -> list[str]:
@@ -122,10 +138,16 @@ class TrainConfig:
     """Held-out subjects for validation (``none``: no hold-out); default about 15 % of subjects
     (at least 1), picked by seed."""
     val_views: int = 16
-    """Held-out views per validation (spread over depths)."""
+    """Held-out views per validation (spread over depths and densities)."""
+    val_data: str | None = option(None, metavar="DIR")
+    """Validate on this dataset (its people must not train) instead of the validation people's views in
+    DATASET: e.g. theirs from ``pointlift generate --points-levels 10000,30000,100000,300000``, so every
+    density weighs the same."""
     monitor_subjects: list = option(default_factory=list, metavar="A,B", parse=_subject_list)
-    """Subjects scored like the validation ones at every validation (log.csv ``monitor_stlpips_alex``,
+    """Subjects scored like the validation ones at every validation (log.csv ``monitor_ratio``,
     loss.png) but never used to choose best.pt, nor trained on; default none."""
+    monitor_data: str | None = option(None, metavar="DIR")
+    """Monitor on this dataset (its people must not train), like ``--val-data``."""
     temporal: float = option(0.0, metavar="W")
     """Weight of the temporal term: W x mean over the foreground of |(out_b - out_a) - (target_b - target_a)|
     for the two frames of each track (a dataset from ``pointlift generate --pair-step 2``); 0 = off."""
@@ -246,10 +268,10 @@ def split_subjects(
 
 
 @torch.no_grad()
-def validate(
+def score_views(
     model: torch.nn.Module, pairs: PairDataset, idx: list[int], device: torch.device, s: int, what: str = "model"
-) -> float:
-    """Mean ST-LPIPS (alex) over views ``idx``: of the model's output, or of the raw input."""
+) -> list[float]:
+    """ST-LPIPS (alex) of each view in ``idx``: of the model's output, or of the raw input."""
     fn = metrics.get(VAL_METRIC, device)
     was_training = model.training
     model.eval()
@@ -261,7 +283,74 @@ def validate(
         out = rgb_of(model(x) if what == "model" else x)
         vals.append(float(fn(out.float(), y).mean()))
     model.train(was_training)
-    return float(np.mean(vals)) if vals else float("nan")
+    return vals
+
+
+def density_ratio(model: list[float], inputs: list[float], points: list[int | None]) -> float:
+    """The validation score: per input density, the views' mean model score over their mean input score
+    (a row of the model card's density table), then the mean over the densities, so each weighs the same.
+    Views of continuous densities (training pairs) each form their own density: a mean of per-view ratios."""
+    by: dict[object, tuple[list[float], list[float]]] = {}
+    for i, (m, x, p) in enumerate(zip(model, inputs, points, strict=True)):
+        mm, xx = by.setdefault(p if p is not None else ("view", i), ([], []))
+        mm.append(m)
+        xx.append(x)
+    ratios = [np.mean(m) / np.mean(x) for m, x in by.values() if np.mean(x) > 0]
+    return float(np.mean(ratios)) if ratios else float("nan")
+
+
+def scoring_data(flag: str, folder: str, manifest: Manifest, unseen: list[str], channels: int) -> PairDataset:
+    """The dataset of ``--val-data`` / ``--monitor-data``: its views (frame 0 of tracks), rendered by the
+    training data's splat pass, showing none of the people in ``unseen`` (who train or are scored apart)."""
+    pairs = PairDataset(folder, first_frames=True, channels=channels)
+    where = Path(folder) / "manifest.json"
+    shared = sorted({v.subject for v in pairs.views} & set(unseen))
+    if shared:
+        raise fail(where, f"{flag}: shows {', '.join(shared)}, who train or are scored apart")
+    if pairs.manifest.splat != manifest.splat:
+        raise fail(where, f"{flag}: rendered with other splat parameters than the training data")
+    if not pairs.views:
+        raise fail(where, f"{flag}: no views")
+    return pairs
+
+
+class Scored:
+    """Views scored at every validation (the validation or the monitor people): their input scores are
+    taken once, so a validation runs the model alone."""
+
+    def __init__(self, pairs: PairDataset, n: int) -> None:
+        self.pairs = pairs
+        self.idx = spread_over_depths(pairs.views, n, levels=has_levels(pairs.manifest))
+        self.points = [pairs.views[i].points for i in self.idx]
+        self.inputs: list[float] = []
+
+    @property
+    def ids(self) -> list[str]:
+        return [self.pairs.views[i].id for i in self.idx]
+
+    def baseline(self, model: torch.nn.Module, device: torch.device, s: int, saved: list | None) -> float:
+        """The inputs' mean ST-LPIPS; their per-view scores from run.json when it has them for these views."""
+        self.inputs = (
+            list(saved)
+            if saved and len(saved) == len(self.idx)
+            else score_views(model, self.pairs, self.idx, device, s, what="input")
+        )
+        return float(np.mean(self.inputs))
+
+    def score(self, model: torch.nn.Module, device: torch.device, s: int) -> tuple[float, float]:
+        """(mean ST-LPIPS of the model's output, ``density_ratio``)."""
+        out = score_views(model, self.pairs, self.idx, device, s)
+        return float(np.mean(out)), density_ratio(out, self.inputs, self.points)
+
+
+def ratio_curve(rows: list[dict], info: dict, name: str) -> list[tuple[int, float]]:
+    """(step, score) of each validation in log.csv ``rows`` for ``name`` ("val" or "monitor"): the
+    ``density_ratio`` column, or in a log from before it, the mean ST-LPIPS over the input's."""
+    if rows and f"{name}_ratio" in rows[0]:
+        return [(int(r["step"]), float(r[f"{name}_ratio"])) for r in rows if r.get(f"{name}_ratio")]
+    base = info.get(f"{name}_baseline")
+    col = f"{name}_stlpips_alex"
+    return [(int(r["step"]), float(r[col]) / base) for r in rows if r.get(col)] if base else []
 
 
 def plot_log(run: Path) -> None:
@@ -284,21 +373,15 @@ def plot_log(run: Path) -> None:
     ax.plot(steps[k - 1 :], smooth, color="C0", lw=1.5, label=f"train loss (mean of {k})")
     ax.set_xlabel("step")
     ax.set_ylabel("loss")
-    val = [(int(r["step"]), float(r["val_stlpips_alex"])) for r in rows if r.get("val_stlpips_alex")]
-    if val:
-        # as ratios over the input's score, so validation and monitor people share one axis
+    info = json.loads((run / "run.json").read_text())
+    curves = {name: ratio_curve(rows, info, name) for name in ("val", "monitor")}
+    if curves["val"]:
+        # ratios over the input's score, so validation and monitor people share one axis
         ax2 = ax.twinx()
-        info = json.loads((run / "run.json").read_text())
-        curves = [
-            ("val", "val_stlpips_alex", "val_baseline", "C3"),
-            ("monitor", "monitor_stlpips_alex", "monitor_baseline", "C2"),
-        ]
-        for name, col, base_key, colour in curves:
-            pts = [(int(r["step"]), float(r[col])) for r in rows if r.get(col)]
-            base = info.get(base_key)
-            if pts and base:
+        for (name, pts), colour in zip(curves.items(), ("C3", "C2")):
+            if pts:
                 xs, ys = zip(*pts)
-                ax2.plot(xs, np.array(ys) / base, "o-", color=colour, ms=3, label=f"{name} ST-LPIPS (alex) / input")
+                ax2.plot(xs, ys, "o-", color=colour, ms=3, label=f"{name} ST-LPIPS (alex) / input")
         ax2.axhline(1.0, color="0.4", ls="--", lw=0.8, label="input")
         ax2.set_ylabel("ST-LPIPS (alex), model / input")
         ax2.legend(loc="upper right", fontsize=8)
@@ -417,14 +500,20 @@ class Trainer:
         cfg.val_subjects = val_subjects
         c = in_channels(self.model)
         self.pairs = PairDataset(cfg.dataset, train_subjects, first_frames=True, channels=c)
-        self.val_pairs = PairDataset(cfg.dataset, val_subjects or train_subjects, first_frames=True, channels=c)
-        self.val_idx = spread_over_depths(self.val_pairs.views, cfg.val_views)
-        self.mon_pairs = (
-            PairDataset(cfg.dataset, cfg.monitor_subjects, first_frames=True, channels=c)
-            if cfg.monitor_subjects
-            else None
+        val_pairs = (
+            scoring_data("--val-data", cfg.val_data, manifest, train_subjects + cfg.monitor_subjects, c)
+            if cfg.val_data
+            else PairDataset(cfg.dataset, val_subjects or train_subjects, first_frames=True, channels=c)
         )
-        self.mon_idx = spread_over_depths(self.mon_pairs.views, cfg.val_views) if self.mon_pairs else []
+        self.val = Scored(val_pairs, cfg.val_views)
+        self.mon: Scored | None = None
+        if cfg.monitor_data:
+            not_theirs = train_subjects + val_subjects + sorted({v.subject for v in val_pairs.views})
+            self.mon = Scored(scoring_data("--monitor-data", cfg.monitor_data, manifest, not_theirs, c), cfg.val_views)
+        elif cfg.monitor_subjects:
+            self.mon = Scored(
+                PairDataset(cfg.dataset, cfg.monitor_subjects, first_frames=True, channels=c), cfg.val_views
+            )
         if cfg.temporal > 0 and not any(self.pairs.partner_of(i) for i in range(len(self.pairs))):
             raise fail(
                 Path(cfg.dataset) / "manifest.json",
@@ -477,6 +566,9 @@ class Trainer:
         cfg, run = self.cfg, self.run_dir
         run.mkdir(parents=True, exist_ok=True)
         self.info = json.loads((run / "run.json").read_text()) if resume else {}
+        if resume and self.info.get("val_score") != VAL_SCORE:  # an older run's best was another score
+            self.best_val, self.best_step = float("inf"), None
+        self.info["val_score"] = VAL_SCORE
         w, h = manifest.size
         self.info.update(
             {
@@ -495,9 +587,11 @@ class Trainer:
                 "val_subjects": val_subjects,
                 "val_split": "subjects" if val_subjects else "none (validation on training views)",
                 "train_views": len(self.pairs),
-                "val_views": [self.val_pairs.views[i].id for i in self.val_idx],
+                "val_data": str(Path(cfg.val_data).resolve()) if cfg.val_data else None,
+                "val_views": self.val.ids,
                 "monitor_subjects": list(cfg.monitor_subjects),
-                "monitor_views": [self.mon_pairs.views[i].id for i in self.mon_idx] if self.mon_pairs else [],
+                "monitor_data": str(Path(cfg.monitor_data).resolve()) if cfg.monitor_data else None,
+                "monitor_views": self.mon.ids if self.mon else [],
                 "temporal": cfg.temporal,
                 "init": self.init_from if not resume else self.info.get("init"),
                 "splat": manifest.splat,
@@ -513,14 +607,13 @@ class Trainer:
                 "command": " ".join(sys.argv),
             }
         )
-        if "val_baseline" not in self.info:
-            self.info["val_baseline"] = validate(
-                self.model, self.val_pairs, self.val_idx, self.device, self.s, what="input"
-            )
-        if self.mon_pairs is not None and "monitor_baseline" not in self.info:
-            self.info["monitor_baseline"] = validate(
-                self.model, self.mon_pairs, self.mon_idx, self.device, self.s, what="input"
-            )
+        # the inputs' scores, once per run (a resume reads them back)
+        for name, scored in (("val", self.val), ("monitor", self.mon)):
+            if scored is not None:
+                self.info[f"{name}_baseline"] = scored.baseline(
+                    self.model, self.device, self.s, self.info.get(f"{name}_inputs")
+                )
+                self.info[f"{name}_inputs"] = scored.inputs
         atomic_json(self.info, run / "run.json")
         _trim_log(run / "log.csv", self.done)
 
@@ -616,19 +709,20 @@ class Trainer:
         if (self.run_dir / "log.csv").exists():
             plot_log(self.run_dir)
 
-    def validate_and_checkpoint(self) -> tuple[float, float | None] | None:
+    def validate_and_checkpoint(self) -> tuple[tuple[float, float], tuple[float, float] | None] | None:
         """Main process, every ``save_every`` steps and at the end: validate, keep best.pt (chosen on
-        validation alone), score the monitor subjects; returns (val, monitor or None), else None."""
+        the validation ``density_ratio`` alone), score the monitor subjects; returns ((mean, ratio) of
+        validation, of the monitor or None), else None."""
         if not self.main or not (self.done % self.cfg.save_every == 0 or self.done == self.total):
             return None
-        val = validate(self.model, self.val_pairs, self.val_idx, self.device, self.s)
-        if val < self.best_val:
-            self.best_val, self.best_step = val, self.done
+        val = self.val.score(self.model, self.device, self.s)
+        if val[1] < self.best_val:
+            self.best_val, self.best_step = val[1], self.done
             _save_checkpoint(self.checkpoint(), self.run_dir / "best.pt")
-        mon = validate(self.model, self.mon_pairs, self.mon_idx, self.device, self.s) if self.mon_pairs else None
+        mon = self.mon.score(self.model, self.device, self.s) if self.mon else None
         return val, mon
 
-    def log(self, values: dict[str, float], scores: tuple[float, float | None] | None, dt: float) -> None:
+    def log(self, values: dict[str, float], scores: tuple | None, dt: float) -> None:
         """A log.csv row (every ``log_every`` steps, at validations and at the end)."""
         if self._log_file is None:
             return
@@ -636,20 +730,27 @@ class Trainer:
         if not (step % cfg.log_every == 0 or scores is not None or step == self.total):
             return
         val, mon = scores if scores is not None else (None, None)
-        row = {
+        row: dict[str, object] = {
             "step": step,
             "epoch": round(step * self.per_step / len(self.pairs), 4),
             **values,
             "samples_per_s": round(self.per_step / max(dt, 1e-9), 3),
             "wall_s": round(self.wall, 2),
-            "val_stlpips_alex": "" if val is None else round(val, 6),
         }
-        if self.mon_pairs is not None:  # the column exists only in runs that monitor (old logs resume as they are)
-            row["monitor_stlpips_alex"] = "" if mon is None else round(mon, 6)
+        # raw mean ST-LPIPS and density_ratio (the score best.pt is chosen on); monitor columns only in
+        # runs that monitor
+        for name, score in (("val", val), ("monitor", mon)):
+            if name == "val" or self.mon is not None:
+                row[f"{name}_stlpips_alex"] = "" if score is None else round(score[0], 6)
+                row[f"{name}_ratio"] = "" if score is None else round(score[1], 6)
         if self._writer is None:
-            self._writer = csv.DictWriter(self._log_file, fieldnames=list(row))
             if self._log_file.tell() == 0:
+                self._writer = csv.DictWriter(self._log_file, fieldnames=list(row))
                 self._writer.writeheader()
+            else:  # a resumed run keeps its log's columns
+                with open(self.run_dir / "log.csv", newline="") as f:
+                    header = next(csv.reader(f))
+                self._writer = csv.DictWriter(self._log_file, fieldnames=header, extrasaction="ignore")
         self._writer.writerow(row)
         self._log_file.flush()
 

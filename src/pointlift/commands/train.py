@@ -32,11 +32,9 @@ def run(args: argparse.Namespace) -> int:
     info = train(config_from_args(TrainConfig, args), resume=args.resume)
     if info:
         best = info.get("best_val")
-        base = info.get("val_baseline")
-        ratio = f" ({best / base:.2f}x the input's {base:.4f})" if best and base else ""
         print(
-            f"{args.out}: {info['step']} steps in {info['wall_s']:.0f} s; best validation ST-LPIPS (alex) "
-            f"{best:.4f} at step {info['best_step']}{ratio}"
+            f"{args.out}: {info['step']} steps in {info['wall_s']:.0f} s; best validation {best:.3f}x the "
+            f"input's ST-LPIPS (alex) (mean over densities) at step {info['best_step']}"
             if best is not None
             else f"{args.out}: done"
         )

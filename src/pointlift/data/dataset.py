@@ -121,26 +121,38 @@ def subjects_of(folder: str | Path) -> list[str]:
     return [s.name for s in Manifest.load(folder).subjects]
 
 
-def spread_over_depths(views: Sequence[ViewRecord], n: int | None) -> list[int]:
+def spread_over_depths(views: Sequence[ViewRecord], n: int | None, levels: bool = False) -> list[int]:
     """Up to ``n`` indices into ``views`` (all when None), taken round-robin over
-    depths and, within a depth, over subjects, so every depth and person counts."""
+    depths and, within a depth, over subjects, so every depth and person counts.
+    ``levels``: the views are cameras at a few input densities (``generate --points-levels``);
+    then round-robin over (depth, density), so every density counts as well."""
     if n is None or n >= len(views):
         return list(range(len(views)))
-    by_depth: dict[float, list[int]] = {}
-    seen: dict[tuple[float, str], int] = {}
+    group = (lambda v: (v.depth, v.points or 0)) if levels else (lambda v: (v.depth,))
+    by_group: dict[tuple, list[int]] = {}
+    seen: dict[tuple, int] = {}
     rank: list[int] = []
     for i, v in enumerate(views):
-        key = (v.depth, v.subject)
+        key = (*group(v), v.subject)
         rank.append(seen.get(key, 0))
         seen[key] = rank[-1] + 1
-        by_depth.setdefault(v.depth, []).append(i)
-    lists = [sorted(by_depth[d], key=lambda i: (rank[i], views[i].subject, i)) for d in sorted(by_depth)]
+        by_group.setdefault(group(v), []).append(i)
+    order = sorted(by_group)
+    if levels:  # diagonals of the depth x density table first: a few views already span both
+        ds, ps = sorted({g[0] for g in order}), sorted({g[1] for g in order})
+        order.sort(key=lambda g: ((ps.index(g[1]) - ds.index(g[0])) % len(ps), ds.index(g[0])))
+    lists = [sorted(by_group[g], key=lambda i: (rank[i], views[i].subject, i)) for g in order]
     out: list[int] = []
     while len(out) < n:
         for lst in lists:
             if lst and len(out) < n:
                 out.append(lst.pop(0))
     return sorted(out)
+
+
+def has_levels(manifest: Manifest) -> bool:
+    """Whether a dataset shows every camera at a few densities (``generate --points-levels``)."""
+    return isinstance(manifest.input_points, dict) and "levels" in manifest.input_points
 
 
 def _mix(*ints: int) -> int:
