@@ -136,3 +136,12 @@ def log_rows(run):
 
     with open(Path(run) / "log.csv") as f:
         return list(csv.DictReader(f))
+
+
+def small_train_config(data, out, **kw):
+    """A TrainConfig of a few quick CPU steps on a synthetic dataset (``kw`` overrides any field)."""
+    from pointlift.train import TrainConfig
+
+    base = {"dataset": str(data), "out": str(out), "steps": 4, "batch": 2, "crop": 32, "lr": 3e-3, "loss": "l1",
+            "save_every": 2, "val_views": 2, "progress": False, "workers": 0, "val_subjects": ["bob"]}  # fmt: skip
+    return TrainConfig(**{**base, **kw})

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import torch
 
-from nn_synth import make_dataset
+from nn_synth import small_train_config, make_dataset
 from pointlift.cli import main as cli
 from pointlift.data.dataset import PairDataset
 from pointlift.errors import PointliftError
@@ -31,20 +31,7 @@ def data(tmp_path_factory):
 
 
 def _cfg(data, out, **kw):
-    base = dict(
-        dataset=str(data),
-        out=str(out),
-        steps=4,
-        batch=2,
-        crop=32,
-        lr=3e-3,
-        loss="l1",
-        save_every=100,
-        val_views=2,
-        progress=False,
-        workers=0,
-    )
-    return TrainConfig(**{**base, **kw})
+    return small_train_config(data, out, **{"save_every": 100, "val_subjects": None, **kw})
 
 
 def _weights(run, which="last"):

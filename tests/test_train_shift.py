@@ -3,12 +3,12 @@
 import pytest
 import torch
 
-from nn_synth import log_rows, make_dataset, run_weights
+from nn_synth import small_train_config, log_rows, make_dataset, run_weights
 from pointlift.cli import main as cli
 from pointlift.data.dataset import SHIFT_KEY, CropStream, PairDataset
 from pointlift.nn.arch import FastNet
 from pointlift.nn.losses import shift_loss
-from pointlift.train import TrainConfig, train
+from pointlift.train import train
 
 
 @pytest.fixture(scope="module")
@@ -17,9 +17,7 @@ def data(tmp_path_factory):
 
 
 def _cfg(data, out, **kw):
-    base = {"dataset": str(data), "out": str(out), "steps": 4, "batch": 2, "crop": 48, "lr": 3e-3, "loss": "l1",
-            "save_every": 2, "val_views": 2, "progress": False, "workers": 0, "val_subjects": ["bob"]}  # fmt: skip
-    return TrainConfig(**{**base, **kw})
+    return small_train_config(data, out, **{"crop": 48, **kw})
 
 
 def test_shift_term_is_zero_for_a_moved_image_and_hand_checked_otherwise():

@@ -9,11 +9,11 @@ import sys
 import pytest
 import torch
 
-from nn_synth import log_rows, make_dataset, run_weights
+from nn_synth import log_rows, make_dataset, run_weights, small_train_config
 from pointlift.cli import main as cli
 from pointlift.data.dataset import PARTNER_KEYS, CropStream, PairDataset
 from pointlift.nn.losses import temporal_loss
-from pointlift.train import TrainConfig, train
+from pointlift.train import train
 
 
 @pytest.fixture(scope="module")
@@ -24,21 +24,7 @@ def paired(tmp_path_factory):
 
 
 def _cfg(data, out, **kw):
-    base = {
-        "dataset": str(data),
-        "out": str(out),
-        "steps": 4,
-        "batch": 2,
-        "crop": 32,
-        "lr": 3e-3,
-        "loss": "l1",
-        "save_every": 2,
-        "val_views": 2,
-        "progress": False,
-        "workers": 0,
-        "val_subjects": ["bob"],
-    }
-    return TrainConfig(**{**base, **kw})
+    return small_train_config(data, out, **kw)
 
 
 def test_temporal_term_is_zero_for_an_identity_on_consistent_motion_and_hand_checked_otherwise():

@@ -7,10 +7,10 @@ import json
 import numpy as np
 import pytest
 
-from nn_synth import log_rows, make_dataset
+from nn_synth import log_rows, make_dataset, small_train_config
 from pointlift.cli import main as cli
 from pointlift.data.dataset import PairDataset, spread_over_depths
-from pointlift.train import TrainConfig, density_ratio, ratio_curve, train
+from pointlift.train import density_ratio, ratio_curve, train
 
 LEVELS = (1000, 3000, 10000, 30000)
 
@@ -26,22 +26,7 @@ def data(tmp_path_factory):
 
 
 def _cfg(data, out, **kw):
-    base = {
-        "dataset": str(data["train"]),
-        "out": str(out),
-        "steps": 4,
-        "batch": 2,
-        "crop": 32,
-        "lr": 3e-3,
-        "loss": "l1",
-        "save_every": 2,
-        "val_views": 8,
-        "progress": False,
-        "workers": 0,
-        "val_subjects": ["bob"],
-        "monitor_subjects": ["dan"],
-    }
-    return TrainConfig(**{**base, **kw})
+    return small_train_config(data["train"], out, **{"val_views": 8, "monitor_subjects": ["dan"], **kw})
 
 
 def test_density_ratio_is_the_mean_over_densities_of_the_density_tables_ratio():
