@@ -132,7 +132,8 @@ run $SPLIT
 # orbits at 1 and 2 m turning 0.5 degrees a frame; a walking person seen by a still camera at
 # 72 Hz; stereo pairs 63 mm apart; and the validation people's cameras at the same four densities
 ES=$((SEED + 1))
-LEVELS="--points-levels 10000,30000,100000,300000"
+DENSITY_LEVELS=${DENSITY_LEVELS:-10000,30000,100000,300000}
+LEVELS="--points-levels $DENSITY_LEVELS"
 GEN_EVAL=(
   "$PL generate $TEST_PATHS --out $EV/density --views-per-depth $EVAL_VIEWS --size $SIZE --seed $ES $LEVELS --workers $GEN_WORKERS $SPLAT_ARG"
   "$PL generate $VAL_PATHS --out $EV/val-density --views-per-depth $EVAL_VIEWS --size $SIZE --seed $ES $LEVELS --workers $GEN_WORKERS $SPLAT_ARG"

@@ -83,7 +83,12 @@ def test_dry_run_stage_contents(dry):
     assert train["walkers"] == ["walker0.glb"]  # a walking person trained beside the people, as on the CPU
     with tarfile.open(out / "train_run.tar") as tar:
         names = set(tar.getnames())
+        info = json.load(tar.extractfile("run/run.json"))
+        evaluated = json.load(tar.extractfile("run/eval_new/eval.json"))
     assert {"run/last.pt", "run/run.json", "run/model.onnx", "run/eval_new/eval.json"} <= names
+    # validated and scored as the CPU script: the people's own cameras at the card's four densities
+    assert info["val_data"].endswith("val-density_64") and info["monitor_data"].endswith("test-density_64")
+    assert set(evaluated["density"]) == {"10k", "30k", "100k", "300k"}
 
 
 def test_collect_copies_results_and_unpacks_the_run(dry, tmp_path):

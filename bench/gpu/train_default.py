@@ -91,7 +91,9 @@ def train_until(args: list, run: Path, seconds: float) -> int:
 
 
 def stlpips_ratio(eval_json: Path) -> float:
-    return json.loads(eval_json.read_text())["table"]["ratio"]["all"]["stlpips_alex"]
+    """The density table's ST-LPIPS model / input, averaged over the densities (train's density_ratio)."""
+    density = json.loads(eval_json.read_text())["density"]
+    return sum(d["ratio"]["stlpips_alex"] for d in density.values()) / len(density)
 
 
 def main(argv=None) -> int:
@@ -143,6 +145,14 @@ def main(argv=None) -> int:
         check=True,
         timeout=120,
     )
+    # validation and test people on cameras of their own at the model card's densities, as the CPU script
+    by_name = {p.stem if p.suffix else p.name: p for p in subjects}
+    density = {}
+    for role, names in (("val", val), ("test", test)):
+        density[role] = work / f"{role}-density_{size}"
+        cli("generate", *(by_name[n] for n in names), "--out", density[role], "--views-per-depth", 1 if st.dry else 4,
+            "--size", size, "--depths", depths, "--seed", 1, "--workers", workers,
+            "--points-levels", script_default("DENSITY_LEVELS"), timeout=max(30, st.left() * 0.1))  # fmt: skip
     gen_s = t - st.left()
 
     resumed_from = None
@@ -172,6 +182,12 @@ def main(argv=None) -> int:
             "5e-4",
             "--val-subjects",
             ",".join(val),
+            "--val-data",
+            density["val"],
+            "--monitor-data",
+            density["test"],
+            "--val-views",
+            eval_views,
             "--temporal",
             script_default("TEMPORAL"),
             "--outline",
@@ -202,7 +218,7 @@ def main(argv=None) -> int:
             f"eval {key}",
             cli,
             "eval",
-            f"{data}.test",
+            density["test"],
             "--model",
             model,
             "--out",
@@ -241,8 +257,9 @@ def main(argv=None) -> int:
         f"test {', '.join(test)}; {views} views per depth at {size}², rendered here in {gen_s:.0f} s",
         f"train: fast, loss {loss}, lr 5e-4 cosine over {steps} steps, stopped by SIGINT after {train_s:.0f} s "
         f"(exit {rc}); continue it next time: bench/gpu/collect.py unpacks train_run.tar into .gpu/run",
-        f"test figures: ST-LPIPS (alex) of the output / of the raw input on {eval_views} views of the test people, "
-        "onnxruntime CPU; the shipped default on the same views. "
+        f"validation and test: the people's cameras at {script_default('DENSITY_LEVELS')} points; test figures: "
+        f"ST-LPIPS (alex) of the output / of the raw input per density, averaged, on {eval_views} views of the "
+        "test people, onnxruntime CPU; the shipped default on the same views. "
         + (
             "This run beats it: make it the default with scripts/train_default.sh's model card step."
             if beats
