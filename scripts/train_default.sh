@@ -243,7 +243,7 @@ acceptance = "\n".join(["| figure | measured | target | met |", "|---|---|---|--
 # does validation predict the test people? both scores at every validation step
 import csv
 
-from pointlift.train import ratio_curve
+from pointlift.validation import ratio_curve
 
 with open(run / "log.csv", newline="") as f:
     rows = list(csv.DictReader(f))
@@ -303,7 +303,7 @@ The input | output | target grids and the frame strips (`grid.png`, `strip.png`)
 
 The test people are scored at every validation too (never used for any choice) so that this can be seen.
 Both on cameras of their own, each at 10 k, 30 k, 100 k and 300 k points: ST-LPIPS model / input per density,
-the mean over the four (`pointlift.train.density_ratio`):
+the mean over the four (`pointlift.validation.density_ratio`):
 
 {curve or '(no monitored validations in this run)'}
 

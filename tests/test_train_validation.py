@@ -10,7 +10,8 @@ import pytest
 from nn_synth import log_rows, make_dataset, small_train_config
 from pointlift.cli import main as cli
 from pointlift.data.dataset import PairDataset, spread_over_depths
-from pointlift.train import density_ratio, ratio_curve, train
+from pointlift.train import train
+from pointlift.validation import density_ratio, ratio_curve
 
 LEVELS = (1000, 3000, 10000, 30000)
 
