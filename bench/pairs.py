@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from _variants import script_default
 from pointlift.atomic import atomic_write
 from pointlift.data.generate import GenerateConfig, camera_of, generate, plan_views, png_bytes, prepare_scene
 from pointlift.splat.render import get_renderer
@@ -121,8 +122,14 @@ WALKER = HUMANS / "animated" / "cesiumman" / "CesiumMan.glb"
 def time_walk(subj, workers: int, size: int, views: int) -> float:
     """Pairs/s of a walk run as scripts/train_default.sh renders its walkers: every camera poses the
     body at its own time (--time-range), a second frame 1/72 s later, so no two views share a pose."""
+    t0, t1 = (float(t) for t in script_default("WALK_TIME").split(","))
     cfg = GenerateConfig(
-        views_per_depth=views, depths=(2.0,), size=size, pair_step=1.0, frame_dt=0.0139, time_range=(0.0, 1.2)
+        views_per_depth=views,
+        depths=(2.0,),
+        size=size,
+        pair_step=1.0,
+        frame_dt=float(script_default("WALK_DT")),
+        time_range=(t0, t1),
     )
     return time_generate(subj, cfg, workers)
 
@@ -194,7 +201,8 @@ def run() -> dict:
             f"worker rows: best of {rounds} whole `generate` runs of {wviews} views (sampling 100k points "
             "and process start-up included), 1 and 2 processes alternating, each with its own EGL context",
             f"walk rows: CesiumMan, {wviews // 2} cameras each posing it at its own time with a second frame "
-            "1/72 s later (`--time-range 0,1.2 --frame-dt 0.0139 --pair-step 1`): each worker poses it itself",
+            f"{script_default('WALK_DT')} s later (`--time-range {script_default('WALK_TIME')} --frame-dt "
+            f"{script_default('WALK_DT')} --pair-step 1`, scripts/train_default.sh): each worker poses it itself",
             f"{os.cpu_count()} CPU cores, load average {load:.1f} at the start (other work running): "
             "read the ratios; with llvmpipe one process already uses every core, so extra workers "
             "only pay off with spare cores or on a GPU",
