@@ -60,9 +60,10 @@ def test_tiny_run_of_the_default_model_script(tmp_path, humans):
     assert set(info["monitor_subjects"]).isdisjoint(info["train_subjects"] + info["val_subjects"])
     # validation and test people are scored on cameras of their own at the four densities, best.pt on the ratio
     assert info["val_data"].endswith("val-density") and info["monitor_data"].endswith("density")
-    assert {v.split("_d")[0] for v in info["val_views"]} <= set(info["val_subjects"]) and info[
-        "val_score"
-    ] == "density_ratio"
+    assert {v.split("_d")[0] for v in info["val_views"]} <= set(info["val_subjects"])
+    assert info["val_score"] == "density_ratio"
+    # the shipped model the run starts from is scored first: the curve's step 0
+    assert info["best_step"] >= 0 and info["init_scores"]["val"] > 0 and "| 0 | " in card
     assert {v.rsplit("_p", 1)[1] for v in info["val_views"]} == {"10000", "30000", "100000", "300000"}
     assert (
         "--val-data $WORK/eval_64_1/val-density" in card

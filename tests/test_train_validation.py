@@ -75,6 +75,19 @@ def test_validation_and_monitor_on_their_own_datasets_choose_best_on_the_ratio_a
     assert list(log_rows(tmp_path / "r")[-1]) == list(rows[0]) and log_rows(tmp_path / "r")[-1]["val_ratio"]
 
 
+def test_the_weights_a_run_starts_from_are_scored_at_step_0_and_kept_when_nothing_beats_them(data, tmp_path):
+    kw = {"val_data": str(data["val"]), "monitor_data": str(data["test"])}
+    train(_cfg(data, tmp_path / "a", **kw))
+    # lr 0: the weights never move, so no validation beats step 0 and best.pt stays the start
+    info = train(_cfg(data, tmp_path / "b", init=str(tmp_path / "a" / "last.pt"), lr=0.0, **kw))
+    start = info["init_scores"]
+    assert start["val"] > 0 and start["monitor"] > 0 and info["best_step"] == 0
+    rows = log_rows(tmp_path / "b")
+    assert all(float(r["val_ratio"]) == pytest.approx(start["val"]) for r in rows if r["val_ratio"])
+    curve = ratio_curve(rows, info, "monitor")
+    assert curve[0] == (0, start["monitor"]) and [s for s, _ in curve] == [0, 2, 4]
+
+
 def test_a_log_from_before_the_ratio_gives_its_curve_over_the_baseline():
     rows = [{"step": "2", "val_stlpips_alex": "0.3"}, {"step": "3", "val_stlpips_alex": ""}]
     assert ratio_curve(rows, {"val_baseline": 0.6}, "val") == [(2, pytest.approx(0.5))]

@@ -521,6 +521,14 @@ class Trainer:
                     self.model, self.device, self.s, self.info.get(f"{name}_inputs")
                 )
                 self.info[f"{name}_inputs"] = scored.inputs
+        if self.init_from is not None:
+            # the weights it starts from are the first candidate: a run that only gets worse on the
+            # validation people keeps them as best.pt, and the curves start at step 0
+            val = self.val.score(self.model, self.device, self.s)[1]
+            mon = self.mon.score(self.model, self.device, self.s)[1] if self.mon else None
+            self.info["init_scores"] = {"val": val, "monitor": mon}
+            self.best_val, self.best_step = val, 0
+            _save_checkpoint(self.checkpoint(), run / "best.pt")
         atomic_json(self.info, run / "run.json")
         _trim_log(run / "log.csv", self.done)
 

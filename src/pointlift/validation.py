@@ -103,9 +103,12 @@ class Scored:
 
 def ratio_curve(rows: list[dict], info: dict, name: str) -> list[tuple[int, float]]:
     """(step, score) of each validation in log.csv ``rows`` for ``name`` ("val" or "monitor"): the
-    ``density_ratio`` column, or in a log from before it, the mean ST-LPIPS over the input's."""
+    ``density_ratio`` column, after step 0's (the weights a run started from, in run.json), or in a
+    log from before it, the mean ST-LPIPS over the input's."""
     if rows and f"{name}_ratio" in rows[0]:
-        return [(int(r["step"]), float(r[f"{name}_ratio"])) for r in rows if r.get(f"{name}_ratio")]
+        start = (info.get("init_scores") or {}).get(name)
+        steps = [(int(r["step"]), float(r[f"{name}_ratio"])) for r in rows if r.get(f"{name}_ratio")]
+        return ([(0, float(start))] if start is not None else []) + steps
     base = info.get(f"{name}_baseline")
     col = f"{name}_stlpips_alex"
     return [(int(r["step"]), float(r[col]) / base) for r in rows if r.get(col)] if base else []
