@@ -62,14 +62,7 @@ from typing import IO, Literal, cast
 import numpy as np
 import torch
 
-from .data.dataset import (
-    PARTNER_KEYS,
-    SHIFT_KEY,
-    CropStream,
-    PairDataset,
-    StepSampler,
-    subjects_of,
-)
+from .data.dataset import PARTNER_KEYS, SHIFT_KEY, CropStream, PairDataset, StepSampler, subjects_of
 from .atomic import atomic_json, atomic_path
 from .config_cli import option
 from .data.manifest import Manifest
