@@ -53,13 +53,20 @@ def _path(name: str) -> str:
 
 
 def datasets(prefix: str, work: Path) -> tuple[Path, Path]:
+    """The training pairs and the folder of evaluation sets (``evaluation_sets``)."""
     data = os.environ.get(f"{prefix}_DATA")
-    ev = os.environ.get(f"{prefix}_EVAL")
     size, views = ("64", "1") if QUICK else ("256", "6")
     if not data:
         data = str(work / f"pairs_{size}")
         pl("generate", *map(_path, TRAIN_PEOPLE + VAL), "--out", data, "--size", size, "--views-per-depth", views,
            *VARY, "--pair-step", "2")  # fmt: skip
+    return Path(data), evaluation_sets(prefix, work)
+
+
+def evaluation_sets(prefix: str, work: Path) -> Path:
+    """``{prefix}_EVAL``, else density/ and orbit/ sets of the TEST people generated once under ``work``."""
+    ev = os.environ.get(f"{prefix}_EVAL")
+    size = "64" if QUICK else "256"
     if not ev:
         ev = str(work / f"eval_{size}")
         people = list(map(_path, TEST))
@@ -67,7 +74,7 @@ def datasets(prefix: str, work: Path) -> tuple[Path, Path]:
            "--seed", "1", "--points-levels", "10000,30000,100000,300000")  # fmt: skip
         pl("generate", *people, "--out", f"{ev}/orbit", "--size", size, "--views-per-depth", "3" if QUICK else "8",
            "--depths", "1,2", "--seed", "1", "--orbit", "0.5")  # fmt: skip
-    return Path(data), Path(ev)
+    return Path(ev)
 
 
 def train_and_score(prefix: str, work: Path, variants: list[tuple[str, list[str]]], default_steps: str,

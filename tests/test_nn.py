@@ -2,6 +2,7 @@
 
 import collections
 
+import numpy as np
 import onnx
 import pytest
 import torch
@@ -14,6 +15,7 @@ from pointlift.nn.arch import build, count_macs, count_params, depth_to_space, r
 
 # the README lists the same ops (the fast net in the browser engine: one shader pass each)
 ALLOWED_FAST_OPS = {"Conv", "Relu", "Clip", "Add", "Concat", "DepthToSpace", "SpaceToDepth"}
+SMOOTH_DESIGN = {"hidden": 60, "smooth": 0.5}  # the reconstruction filter within the 720² budget
 
 
 @pytest.mark.parametrize("arch", ["paper", "fast"])
@@ -51,6 +53,46 @@ def test_fast_is_small_identity_at_start():
         x = torch.rand(1, 3, 64, 64)
         with torch.no_grad():
             assert torch.allclose(net(x), x)  # untrained = identity (global residual, zero last layer)
+
+
+def _blur3(x: np.ndarray, sigma: float) -> np.ndarray:
+    """Plain reference of the fast net's filter: each output pixel the normalised Gaussian-weighted
+    sum of its 3x3 neighbourhood, the border pixels repeated (x: C, H, W)."""
+    h, w = x.shape[1:]
+    pad = np.pad(x, ((0, 0), (1, 1), (1, 1)), mode="edge")
+    taps = [(dy, dx, np.exp(-(dy * dy + dx * dx) / (2 * sigma**2))) for dy in (-1, 0, 1) for dx in (-1, 0, 1)]
+    total = sum(wt for _, _, wt in taps)
+    return sum(wt * pad[:, 1 + dy : 1 + dy + h, 1 + dx : 1 + dx + w] for dy, dx, wt in taps) / total
+
+
+def test_fast_reconstruction_filter_is_a_fixed_gaussian(tmp_path):
+    """FastNet(smooth=S): the net's image through a 3x3 Gaussian of S px with the border repeated,
+    then the clip (untrained: the input blurred), never trained, within the budget with hidden 60, exported as an
+    edge Pad and a depthwise Conv that onnxruntime runs as torch does."""
+    torch.manual_seed(0)
+    net = build("fast", **SMOOTH_DESIGN).eval()
+    x = torch.rand(1, 3, 40, 48)
+    with torch.no_grad():
+        y = net(x)
+    np.testing.assert_allclose(y[0].numpy(), _blur3(x[0].numpy(), 0.5), atol=1e-6)
+    with torch.no_grad():  # the clip comes after the filter: a delta past [0, 1] is filtered first
+        net.out.bias.fill_(0.4)
+        np.testing.assert_allclose(net(x)[0].numpy(), np.clip(_blur3(x[0].numpy() + 0.4, 0.5), 0, 1), atol=1e-6)
+        net.out.bias.zero_()
+    assert not any(p.requires_grad for p in net.smooth.parameters())
+    assert count_params(net) == count_params(build("fast", hidden=60))  # nothing to learn in it
+    assert count_macs(net, 720, 720) <= 0.805e9 < count_macs(build("fast", smooth=0.5), 720, 720)
+    for p in net.parameters():  # trained in spirit
+        if p.requires_grad:
+            p.data.add_(0.02 * torch.randn_like(p))
+    meta = {"tile": 64, "splat": {}, "input_points": {}, "eval": {}, "training": {}}
+    info = export_model(net, tmp_path / "s.onnx", meta)
+    graph = onnx.load(str(tmp_path / "s.onnx")).graph
+    ops = collections.Counter(n.op_type for n in graph.node)
+    assert set(ops) <= ALLOWED_FAST_OPS | {"Pad"} and ops["Pad"] == 1 and info["parity"] < 1e-4
+    pad = next(n for n in graph.node if n.op_type == "Pad")
+    assert [a.s for a in pad.attribute if a.name == "mode"] == [b"edge"]
+    assert all(i in {t.name for t in graph.initializer} for i in pad.input[1:] if i)  # constant pads: folded
 
 
 def test_fast_coarse_branch_starts_at_zero():

@@ -215,11 +215,12 @@ def test_init_starts_from_an_onnx_model_or_a_checkpoint(data, tmp_path, capsys):
     import onnxruntime as ort
 
     from pointlift.nn.arch import build
-    from pointlift.nn.checkpoint import init_weights
+    from pointlift.nn.checkpoint import design_of, init_weights
 
     shipped = Path(__file__).resolve().parents[1] / "models/default/model.onnx"
-    net = build("fast")
-    assert init_weights(shipped, net, "fast") == "model.onnx (fast, 18 tensors)"  # all of it, nothing else
+    net = build("fast", **design_of(shipped, "fast"))  # the design it records (e.g. its output filter)
+    tensors = len(net.state_dict())
+    assert init_weights(shipped, net, "fast") == f"model.onnx (fast, {tensors} tensors)"  # all of it, nothing else
     x = torch.rand(1, 3, 64, 64)
     sess = ort.InferenceSession(str(shipped), providers=["CPUExecutionProvider"])
     want = sess.run(None, {sess.get_inputs()[0].name: x.numpy()})[0]
@@ -256,6 +257,34 @@ def test_init_starts_from_an_onnx_model_or_a_checkpoint(data, tmp_path, capsys):
     )
     err = capsys.readouterr().err.strip()
     assert err.startswith("pointlift train: error: ") and "junk.pt" in err and "\n" not in err
+
+
+def test_a_design_with_the_output_filter_trains_and_is_continued(data, tmp_path):
+    """--arch-kwargs '{"smooth": S}' trains the fast net with its fixed output filter (left as it
+    is), the export records the design, and --init of that model without --arch-kwargs continues
+    it: the same filter, the same image."""
+    import onnxruntime as ort
+
+    from pointlift.nn.arch import gaussian3
+
+    base = ["train", "--steps", "2", "--crop", "32", "--lr", "1e-2", "--no-progress"]
+    design = '{"hidden": 60, "smooth": 0.5}'
+    assert cli([*base, str(data), "--out", str(tmp_path / "a"), "--arch-kwargs", design]) == 0
+    weights, ckpt = _weights(tmp_path / "a")
+    assert ckpt["arch_kwargs"] == {"hidden": 60, "smooth": 0.5}
+    assert torch.equal(weights["smooth.weight"], gaussian3(0.5).expand(3, 1, 3, 3))  # not trained
+    assert cli(["export", str(tmp_path / "a"), "--out", str(tmp_path / "a.onnx")]) == 0
+    assert read_metadata(tmp_path / "a.onnx")["training"]["arch_kwargs"] == {"hidden": 60, "smooth": 0.5}
+    assert (
+        cli([*base, "--lr", "1e-12", str(data), "--out", str(tmp_path / "b"), "--init", str(tmp_path / "a.onnx")]) == 0
+    )
+    model, ckpt = load_checkpoint(tmp_path / "b", "last")
+    assert ckpt["arch_kwargs"] == {"hidden": 60, "smooth": 0.5}
+    x = torch.rand(1, 3, 64, 64)
+    sess = ort.InferenceSession(str(tmp_path / "a.onnx"), providers=["CPUExecutionProvider"])
+    want = sess.run(None, {"input": x.numpy()})[0]
+    with torch.no_grad():
+        np.testing.assert_allclose(model(x).numpy(), want, atol=1e-4)
 
 
 def test_splat_code_design_trains_from_an_rgb_run(data, tmp_path, capsys):

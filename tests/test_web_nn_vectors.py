@@ -34,7 +34,7 @@ def _attr(node, name, default=None):
 
 def test_models_are_valid_and_outputs_not_trivial(vectors):
     index, models = vectors
-    assert {"fast", "paper", "fast_opset9", "paper_opset9", "fast_coarse", "fast_code"} <= set(models)
+    assert {"fast", "paper", "fast_opset9", "paper_opset9", "fast_coarse", "fast_code", "fast_smooth"} <= set(models)
     for case in index["cases"]:
         onnx.checker.check_model(models[case["name"]])
         x = np.fromfile(OUT / case["input"], np.float32).reshape(case["inputShape"])

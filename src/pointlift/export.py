@@ -77,8 +77,8 @@ def _to_onnx_bytes(model: torch.nn.Module, opset: int, size: int) -> bytes:
 
 
 def strip_identities(proto: onnx.ModelProto) -> None:
-    """Turn Constant nodes into initializers and remove Identity nodes (the exporter emits them for de-duplicated weights) by
-    wiring their consumers to their input: engines then see only real layers."""
+    """Turn Constant nodes into initializers, remove Identity nodes (the exporter emits them for de-duplicated weights) by
+    wiring their consumers to their input and fold arithmetic on constants: engines then see only real layers."""
     graph = proto.graph
     outputs = {o.name for o in graph.output}
     alias: dict[str, str] = {}
@@ -99,6 +99,43 @@ def strip_identities(proto: onnx.ModelProto) -> None:
                 node.input[i] = alias[name]
     del graph.node[:]
     graph.node.extend(keep)
+    fold_constants(proto)
+
+
+def fold_constants(proto: onnx.ModelProto) -> None:
+    """Replace every node whose inputs are all initializers by its outputs as initializers. The
+    TorchScript exporter computes an edge Pad's pads with Shape-free arithmetic on constants
+    (ConstantOfShape, Slice, Transpose, ...); folded, the graph holds a plain Pad."""
+    import onnx
+    from onnx import numpy_helper
+    from onnx.reference import ReferenceEvaluator
+
+    graph = proto.graph
+    known = {i.name for i in graph.initializer}
+    keep = []
+    for node in graph.node:
+        if node.input and all(not i or i in known for i in node.input):
+            sub = onnx.helper.make_model(
+                onnx.helper.make_graph(
+                    [node],
+                    "fold",
+                    [],
+                    [onnx.helper.make_empty_tensor_value_info(o) for o in node.output],
+                    [i for i in graph.initializer if i.name in node.input],
+                ),
+                opset_imports=proto.opset_import,
+            )
+            for name, value in zip(node.output, ReferenceEvaluator(sub).run(None, {}), strict=True):
+                graph.initializer.append(numpy_helper.from_array(np.asarray(value), name))
+                known.add(name)
+        else:
+            keep.append(node)
+    del graph.node[:]
+    graph.node.extend(keep)
+    used = {i for node in keep for i in node.input} | {o.name for o in graph.output}
+    kept = [i for i in graph.initializer if i.name in used]
+    del graph.initializer[:]
+    graph.initializer.extend(kept)
 
 
 def parity(model: torch.nn.Module, onnx_path: str | os.PathLike[str], sizes: Sequence[tuple[int, int]]) -> float:
@@ -235,4 +272,5 @@ def export_run(
     s = cast(int, model.stride)  # of this very network (the fast net's coarse branch doubles it)
     meta["tile"] = max(s, tile // s * s)
     meta["training"]["checkpoint_step"] = ckpt.get("step")
+    meta["training"]["arch_kwargs"] = ckpt.get("arch_kwargs") or {}  # the design: `train --init` continues it
     return export_model(model, out, meta, opset=opset)

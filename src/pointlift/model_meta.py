@@ -31,7 +31,7 @@ KEYS = {
     "pointlift.splat": "JSON SplatParams the training inputs were rendered with",
     "pointlift.input_points": "JSON {'fraction': f}, {'points': n} or {'range': [lo, hi]}: input density of the training data",
     "pointlift.eval": "JSON evaluation figures (Table 3, per depth) on held-out people",
-    "pointlift.training": "JSON: dataset, steps, loss and the weights of the terms beside it, the share of recoloured crops, wall time, hardware",
+    "pointlift.training": "JSON: dataset, steps, loss and the weights of the terms beside it, the share of recoloured crops, wall time, hardware, arch_kwargs (the design)",
 }
 LAYOUTS = {3: "NCHW float32 RGB [0,1]", 4: "NCHW float32 RGBA [0,1], A = splat code"}
 """Input layout by channel count. The splat code is the splat pass's alpha (shaders/splat.frag:

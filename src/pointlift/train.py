@@ -68,7 +68,7 @@ from .config_cli import option
 from .data.manifest import Manifest
 from .errors import PointliftError, fail
 from .nn.arch import build, count_params, in_channels, rgb_of
-from .nn.checkpoint import init_weights, resume_state, rng_state
+from .nn.checkpoint import design_of, init_weights, resume_state, rng_state
 from .nn.losses import DEFAULT_LOSS, EXTRA_TERMS, Loss, outline_loss, shift_loss, temporal_loss
 from .splat.params import SplatParams
 from .validation import VAL_SCORE, Scored, ratio_curve, scoring_data
@@ -166,7 +166,8 @@ class TrainConfig:
     """Show a progress bar (``--no-progress``: none)."""
     arch_kwargs: dict = option(default_factory=dict, metavar="JSON", parse=_json_object)
     """Keyword arguments of the architecture as a JSON object, e.g. ``{"blocks": 1, "coarse": 3}``: the
-    fast net with a 1/16 context branch (``pointlift.nn.arch``)."""
+    fast net with a 1/16 context branch (``pointlift.nn.arch``). Empty with ``--init``: the design that
+    model was made with (recorded in its metadata)."""
 
 
 LR_FLOOR = 0.05
@@ -382,6 +383,8 @@ class Trainer:
     def setup(self, resume: bool) -> None:
         cfg, device = self.cfg, self.device
         torch.manual_seed(cfg.seed)
+        if cfg.init and not cfg.arch_kwargs:  # continue a model in its own design (e.g. its output filter)
+            cfg.arch_kwargs = design_of(cfg.init, cfg.arch)
         try:
             self.model = build(cfg.arch, **cfg.arch_kwargs)
         except TypeError as exc:  # an unknown keyword of the architecture

@@ -28,6 +28,11 @@ are multiples of ``STRIDES[arch]``:
   of the 1/8 convolutions, and at 1/16 a 3x3 conv costs a quarter. Its last
   conv starts at zero, so weights of the design without it load into the
   shared layers and the net starts as that one (``bench/context.py``).
+  Optional reconstruction filter (``smooth=SIGMA``, the shipped default's design with
+  ``hidden=60``: 0.80 GMAC): a fixed 3x3 Gaussian before the clip (``Smooth``), exported as an
+  edge Pad and a depthwise Conv. The splat image's texture edges jump from pixel to pixel as
+  a person moves; the filter steadies them (``bench/smooth.py``). Not trained and not loaded
+  from a file: the design's sigma is the filter.
 
 Input channels (``in_ch``, the model metadata's ``input_channels``): 3 is RGB; 4 adds the
 splat code the splat pass writes into alpha (``SplatParams.CODE_EDGE``: 1 at the point,
@@ -243,6 +248,22 @@ def _run_blocks(blocks: nn.ModuleList, h: torch.Tensor) -> torch.Tensor:
     return h
 
 
+class Smooth(nn.Conv2d):
+    """A fixed 3x3 Gaussian of ``sigma`` pixels per channel, the border replicated: the fast
+    net's reconstruction filter. A splat square snaps from pixel to pixel as its point moves, so
+    a texture edge in the splat image jumps where the target's glides, and a network that sees
+    one frame cannot tell where between two pixels the edge is. Half a pixel of blur trades a
+    little sharpness for steadiness in motion (bench/smooth.py). The weights are not trained: the
+    net learns to sharpen before them where its losses ask."""
+
+    def __init__(self, channels: int, sigma: float):
+        super().__init__(channels, channels, 3, padding=1, padding_mode="replicate", groups=channels, bias=False)
+        self.sigma = sigma
+        self.weight.requires_grad_(False)
+        with torch.no_grad():
+            self.weight.copy_(gaussian3(sigma).expand(channels, 1, 3, 3))
+
+
 class FastNet(nn.Module):
     """Latency-first enhancer: context at 1/8 (and 1/16) resolution, a per-cell MLP at 1/4
     resolution over the 4x4 cell's own pixels, global residual on the input.
@@ -252,7 +273,14 @@ class FastNet(nn.Module):
     stride = STRIDES["fast"]
 
     def __init__(
-        self, width: int = 32, blocks: int = 2, mid: int = 16, hidden: int = 64, coarse: int = 0, in_ch: int = 3
+        self,
+        width: int = 32,
+        blocks: int = 2,
+        mid: int = 16,
+        hidden: int = 64,
+        coarse: int = 0,
+        in_ch: int = 3,
+        smooth: float = 0.0,
     ):
         super().__init__()
         self.stride = stride("fast", coarse=coarse)
@@ -276,6 +304,8 @@ class FastNet(nn.Module):
         self.mix = nn.Conv2d(mid + in_ch * 16, hidden, 1)
         self.out = nn.Conv2d(hidden, in_ch * 16, 1)
         self.shuffle4 = DepthToSpace(4)
+        if smooth > 0:
+            self.smooth = Smooth(in_ch, smooth)
         icnr_(self.up2.weight, 2)
         nn.init.zeros_(self.out.weight)  # zero start: output == input
         for conv in (self.up2, self.out):
@@ -292,7 +322,10 @@ class FastNet(nn.Module):
         x4 = self.down4(x)
         h = F.relu(self.mix(torch.cat([h, x4], dim=1)))
         # the residual is added in the space-to-depth layout: depth-to-space(x4) == x
-        return clamp01(self.shuffle4(x4 + self.out(h)))
+        y = self.shuffle4(x4 + self.out(h))
+        # the filter before the clip: the net can outweigh it where a loss asks for a sharp edge (past [0, 1]
+        # beside a white background, say), so it costs sharpness only where steadiness is worth more
+        return clamp01(self.smooth(y) if hasattr(self, "smooth") else y)
 
     def adopt(self, state: dict[str, torch.Tensor]) -> tuple[dict[str, torch.Tensor], int]:
         """``state`` of a fast net with fewer input channels or another MLP width, fitted to
@@ -338,6 +371,13 @@ def _regroup(t: torch.Tensor, dim: int, blocks: int, c_new: int) -> torch.Tensor
     pad[dim + 1] = c_new - c_old
     g = torch.cat([g, g.new_zeros(pad)], dim=dim + 1)
     return g.reshape(*t.shape[:dim], blocks * c_new, *t.shape[dim + 1 :])
+
+
+def gaussian3(sigma: float) -> torch.Tensor:
+    """A 3x3 Gaussian of ``sigma`` pixels, normalised to sum 1 (shape 1, 1, 3, 3)."""
+    g = torch.exp(-torch.tensor([1.0, 0.0, 1.0]) / (2 * sigma**2))
+    k = g[:, None] * g[None, :]
+    return (k / k.sum())[None, None]
 
 
 def in_channels(model: nn.Module) -> int:

@@ -138,6 +138,22 @@ def set_numpy_rng_state(state: dict | tuple) -> None:
     np.random.set_state(state)
 
 
+def design_of(path: str | os.PathLike, arch: str) -> dict:
+    """The architecture keywords (e.g. the fast net's ``hidden`` and ``smooth``) a pointlift ONNX model
+    or training checkpoint of ``arch`` was made with; {} for another architecture (``init_weights``
+    says so) or a model from before its design was recorded."""
+    path = Path(path)
+    if path.suffix == ".onnx":
+        from ..model_meta import validate_model
+
+        meta = validate_model(path)
+        found, kwargs = meta.get("arch"), meta.get("training", {}).get("arch_kwargs")
+    else:
+        ckpt = load_checkpoint_dict(path)
+        found, kwargs = ckpt["arch"], ckpt.get("arch_kwargs")
+    return dict(kwargs or {}) if found == arch else {}
+
+
 def init_weights(path: str | os.PathLike, model: torch.nn.Module, arch: str) -> str:
     """Load starting weights into ``model`` (architecture ``arch``) from a pointlift ONNX model
     (its initialisers carry the parameter names) or a training checkpoint; returns what was
@@ -165,9 +181,11 @@ def init_weights(path: str | os.PathLike, model: torch.nn.Module, arch: str) -> 
         if ckpt["arch"] != arch:
             raise fail(path, f"is a {ckpt['arch']!r} checkpoint, this run trains {arch!r}")
         state = ckpt["model"]
+    own = model.state_dict()
+    if "smooth.weight" in state and "smooth.weight" in own:  # a fixed filter: this design's sigma, not the file's
+        state = {**state, "smooth.weight": own["smooth.weight"]}
     adopt = getattr(model, "adopt", None)  # a net that can fit an earlier design's tensors (FastNet)
     state, fitted = adopt(state) if adopt else (state, 0)
-    own = model.state_dict()
     shared = [k for k in own if k in state]
     other = [k for k in shared if tuple(state[k].shape) != tuple(own[k].shape)]
     if other or not shared:

@@ -61,6 +61,7 @@ const CASES = [
   'ops_resize_opset9',
   'ops_shuffle',
   'fast_code', // 4 channels in (RGB + splat code) and out
+  'fast_smooth', // the output filter: an edge Pad and a depthwise 3x3 Conv at full resolution
 ];
 
 describe('gl engine matches onnxruntime', () => {
@@ -84,7 +85,7 @@ describe('gl engine with conv weights in uniform blocks', () => {
 });
 
 describe('ort-wasm engine matches onnxruntime', () => {
-  for (const name of ['fast', 'fast_coarse', 'paper', 'fast_code']) {
+  for (const name of ['fast', 'fast_coarse', 'paper', 'fast_code', 'fast_smooth']) {
     it(name, async () => {
       const r = await run(name, 'ort-wasm');
       console.log(`ort-wasm ${name}: max abs diff ${r.maxDiff.toExponential(2)}`);

@@ -1,0 +1,111 @@
+"""The fast net's reconstruction filter (``FastNet(smooth=SIGMA)``): steadiness in motion against sharpness.
+
+A splat square snaps from pixel to pixel as its point moves, so a texture edge in the splat image
+jumps where the target's glides, and a network that sees one frame cannot tell where between two
+pixels the edge is: on a walking person the shipped default model changed from frame to frame
+almost as much as its input (walk flicker 0.96 / 0.95 at 1 / 2 m), most of it on stripes and seams
+inside the body. A fixed 3x3 Gaussian after the net's clip trades a little sharpness for
+steadiness. Here the shipped default's weights run with the filter at each SIGMA, untrained
+(what the filter alone does), beside any trained models given, all scored by `pointlift eval`
+(onnxruntime) on the test people of scripts/train_default.sh: ST-LPIPS and 1-SSIM per density,
+flicker on an orbit (0.5 degrees a frame) and on a walking person seen by a still camera at
+72 Hz, and stereo (eyes 63 mm apart), each model / raw input.
+
+Evaluation sets: POINTLIFT_SMOOTH_EVAL (a folder with density/, orbit/, walk/ and stereo/, e.g.
+scripts/train_default.sh's eval folder), else small ones generated once into .cache/bench_smooth.
+POINTLIFT_SMOOTH_SIGMAS (default 0,0.35,0.5,0.7); POINTLIFT_SMOOTH_MODELS: more ONNX files to
+score (comma-separated, e.g. a model trained with the filter); POINTLIFT_SMOOTH_VIEWS: density
+views scored (default all).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+
+from _variants import HUMANS, QUICK, REPO, TEST, _path, evaluation_sets, pl
+
+DEFAULT = REPO / "models/default/model.onnx"
+WALKER = HUMANS / "animated/cesiumman/CesiumMan.glb"
+
+
+def eval_sets(work: Path) -> Path:
+    """The folder of density/, orbit/, walk/ and stereo/ sets (made once when not given)."""
+    if os.environ.get("POINTLIFT_SMOOTH_EVAL"):
+        return Path(os.environ["POINTLIFT_SMOOTH_EVAL"])
+    ev = evaluation_sets("POINTLIFT_SMOOTH", work)
+    size, frames = ("64", "3") if QUICK else ("256", "8")
+    if not (ev / "walk/manifest.json").exists():
+        pl("generate", str(WALKER), "--out", str(ev / "walk"), "--size", size, "--views-per-depth", frames,
+           "--depths", "1,2", "--seed", "1", "--orbit", "0", "--frame-dt", "0.0139")  # fmt: skip
+    if not (ev / "stereo/manifest.json").exists():
+        pl("generate", *map(_path, TEST), "--out", str(ev / "stereo"), "--size", size, "--views-per-depth",
+           "1" if QUICK else "2", "--seed", "1", "--stereo", "0.063")  # fmt: skip
+    return ev
+
+
+def with_filter(sigma: float, out: Path) -> Path:
+    """The shipped default's weights in its design with the filter at ``sigma`` (0: none)."""
+    from pointlift.export import export_model
+    from pointlift.model_meta import read_metadata
+    from pointlift.nn.arch import build
+    from pointlift.nn.checkpoint import design_of, init_weights
+
+    if not out.exists():  # named by the shipped model's digest: a new default gets new files
+        design = {k: v for k, v in design_of(DEFAULT, "fast").items() if k != "smooth"}
+        net = build("fast", **design, **({"smooth": sigma} if sigma else {}))
+        init_weights(DEFAULT, net, "fast")
+        auto = ("arch", "input_name", "output_name", "stride", "input_channels", "layout", "format", "eval")
+        export_model(net, out, {k: v for k, v in read_metadata(DEFAULT).items() if k not in auto})
+    return out
+
+
+def score(model: Path, ev: Path, out: Path) -> dict:
+    """One row: the model's figures / the input's on every set."""
+    views = os.environ.get("POINTLIFT_SMOOTH_VIEWS")
+    row: dict = {}
+    for kind in ("density", "orbit", "walk", "stereo"):
+        res = out / f"eval-{kind}"
+        if not (res / "eval.json").exists():  # motion and stereo need no perceptual metric: their scores are twarp
+            metrics = "l1,ssim,stlpips_alex" if kind == "density" else "l1"
+            pl("eval", str(ev / kind), "--model", str(model), "--out", str(res), "--no-progress", "--metrics", metrics,
+               *(["--views", views] if views and kind == "density" else []))  # fmt: skip
+        summary = json.loads((res / "eval.json").read_text())
+        if kind == "density":
+            levels = sorted(summary["density"].items(), key=lambda kv: kv[1]["points"])
+            for metric, name in (("stlpips_alex", "ST-LPIPS"), ("ssim", "1-SSIM")):
+                row |= {f"{name} {lvl} ×input": round(blk["ratio"][metric], 3) for lvl, blk in levels}
+        else:
+            figures = summary["summary"]["stereo" if kind == "stereo" else "flicker"]
+            row |= {f"{kind} {d}": round(v, 3) for d, v in figures.items() if d != "all" and v is not None}
+    return row
+
+
+def run() -> dict:
+    work = REPO / ".cache/bench_smooth"
+    ev = eval_sets(work)
+    sigmas = [float(s) for s in os.environ.get("POINTLIFT_SMOOTH_SIGMAS", "0,0.35,0.5,0.7").split(",")]
+    digest = hashlib.sha256(DEFAULT.read_bytes()).hexdigest()[:12]
+    rows = []
+    for sigma in sigmas:
+        model = with_filter(sigma, work / f"default_{digest}_s{sigma:g}.onnx")
+        label = f"shipped weights, filter σ {sigma:g} px" if sigma else "shipped weights, no filter"
+        rows.append({"model": label} | score(model, ev, work / f"default_{digest}_s{sigma:g}"))
+    for extra in filter(None, os.environ.get("POINTLIFT_SMOOTH_MODELS", "").split(",")):
+        path = Path(extra)
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()[:12]
+        rows.append({"model": f"{path.parent.name}/{path.name}"} | score(path, ev, work / f"model_{digest}"))
+    return {
+        "name": "smooth",
+        "title": "Reconstruction filter: the shipped weights with a fixed 3x3 Gaussian of σ px after the clip",
+        "rows": rows,
+        "notes": [
+            f"evaluation sets {ev.name}/ (density, orbit, walk, stereo) of the test people and CesiumMan; "
+            "pointlift eval with onnxruntime; every column model / raw input (below 1: better than the input)",
+            "ST-LPIPS and 1-SSIM per input density; orbit / walk: flicker twarp(output) / twarp(input) per depth "
+            "(orbit 0.5° a frame, walk: a still camera at 72 Hz); stereo: the same form between eyes 63 mm apart",
+            "untrained rows: the filter alone; a model trained with it learns to sharpen where the losses ask",
+        ],
+    }
