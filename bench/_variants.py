@@ -32,10 +32,11 @@ VARY = ["--points-range", "10000,300000", "--estimated-normals", "0.3", "--noise
 def script_default(var: str) -> str:
     """A default of scripts/train_default.sh (its people and loss are the one definition)."""
     script = REPO / "scripts" / "train_default.sh"
-    m = re.search(rf"^{var}=\$\{{{var}:-(.*)\}}\s*$", script.read_text(), re.MULTILINE)  # JSON may hold braces
+    m = re.search(rf"^{var}=\$\{{{var}:?-(.*)\}}\s*$", script.read_text(), re.MULTILINE)  # JSON may hold braces
     if not m:
         raise RuntimeError(f"{script.name} has no {var} default")
-    return m.group(1)
+    value = m.group(1)
+    return value[1:-1] if len(value) > 1 and value[0] == value[-1] == "'" else value  # '{"json": 1}': bash's quotes
 
 
 def pl(*args: str) -> None:

@@ -2,14 +2,15 @@
 
 A splat square snaps from pixel to pixel as its point moves, so a texture edge in the splat image
 jumps where the target's glides, and a network that sees one frame cannot tell where between two
-pixels the edge is: on a walking person the shipped default model changed from frame to frame
-almost as much as its input (walk flicker 0.96 / 0.95 at 1 / 2 m), most of it on stripes and seams
-inside the body. A fixed 3x3 Gaussian after the net's clip trades a little sharpness for
-steadiness. Here the shipped default's weights run with the filter at each SIGMA, untrained
-(what the filter alone does), beside any trained models given, all scored by `pointlift eval`
-(onnxruntime) on the test people of scripts/train_default.sh: ST-LPIPS and 1-SSIM per density,
-flicker on an orbit (0.5 degrees a frame) and on a walking person seen by a still camera at
-72 Hz, and stereo (eyes 63 mm apart), each model / raw input.
+pixels the edge is: on a walking person the default model without the filter changed from frame
+to frame almost as much as its input (walk flicker 0.96 / 0.95 at 1 / 2 m), most of it on stripes
+and seams inside the body. A fixed 3x3 Gaussian before the net's clip trades a little sharpness
+for steadiness. Here a model's weights (POINTLIFT_SMOOTH_BASE, default the shipped model) run
+with the filter at each SIGMA, untrained (what the filter alone does), beside any trained models
+given, all scored by `pointlift eval` (onnxruntime) on the test people of
+scripts/train_default.sh: ST-LPIPS and 1-SSIM per density, flicker on an orbit (0.5 degrees a
+frame) and on a walking person seen by a still camera at 72 Hz, and stereo (eyes 63 mm apart),
+each model / raw input.
 
 Evaluation sets: POINTLIFT_SMOOTH_EVAL (a folder with density/, orbit/, walk/ and stereo/, e.g.
 scripts/train_default.sh's eval folder), else small ones generated once into .cache/bench_smooth.
@@ -27,7 +28,7 @@ from pathlib import Path
 
 from _variants import HUMANS, QUICK, REPO, TEST, _path, evaluation_sets, pl
 
-DEFAULT = REPO / "models/default/model.onnx"
+BASE = Path(os.environ.get("POINTLIFT_SMOOTH_BASE", REPO / "models/default/model.onnx"))
 WALKER = HUMANS / "animated/cesiumman/CesiumMan.glb"
 
 
@@ -47,18 +48,18 @@ def eval_sets(work: Path) -> Path:
 
 
 def with_filter(sigma: float, out: Path) -> Path:
-    """The shipped default's weights in its design with the filter at ``sigma`` (0: none)."""
+    """BASE's weights in its design with the filter at ``sigma`` (0: none)."""
     from pointlift.export import export_model
     from pointlift.model_meta import read_metadata
     from pointlift.nn.arch import build
     from pointlift.nn.checkpoint import design_of, init_weights
 
-    if not out.exists():  # named by the shipped model's digest: a new default gets new files
-        design = {k: v for k, v in design_of(DEFAULT, "fast").items() if k != "smooth"}
+    if not out.exists():  # named by BASE's digest: another model gets new files
+        design = {k: v for k, v in design_of(BASE, "fast").items() if k != "smooth"}
         net = build("fast", **design, **({"smooth": sigma} if sigma else {}))
-        init_weights(DEFAULT, net, "fast")
+        init_weights(BASE, net, "fast")
         auto = ("arch", "input_name", "output_name", "stride", "input_channels", "layout", "format", "eval")
-        export_model(net, out, {k: v for k, v in read_metadata(DEFAULT).items() if k not in auto})
+        export_model(net, out, {k: v for k, v in read_metadata(BASE).items() if k not in auto})
     return out
 
 
@@ -87,11 +88,11 @@ def run() -> dict:
     work = REPO / ".cache/bench_smooth"
     ev = eval_sets(work)
     sigmas = [float(s) for s in os.environ.get("POINTLIFT_SMOOTH_SIGMAS", "0,0.35,0.5,0.7").split(",")]
-    digest = hashlib.sha256(DEFAULT.read_bytes()).hexdigest()[:12]
+    digest = hashlib.sha256(BASE.read_bytes()).hexdigest()[:12]
     rows = []
     for sigma in sigmas:
         model = with_filter(sigma, work / f"default_{digest}_s{sigma:g}.onnx")
-        label = f"shipped weights, filter σ {sigma:g} px" if sigma else "shipped weights, no filter"
+        label = f"{BASE.parent.name}/{BASE.name} weights, " + (f"filter σ {sigma:g} px" if sigma else "no filter")
         rows.append({"model": label} | score(model, ev, work / f"default_{digest}_s{sigma:g}"))
     for extra in filter(None, os.environ.get("POINTLIFT_SMOOTH_MODELS", "").split(",")):
         path = Path(extra)
@@ -99,7 +100,7 @@ def run() -> dict:
         rows.append({"model": f"{path.parent.name}/{path.name}"} | score(path, ev, work / f"model_{digest}"))
     return {
         "name": "smooth",
-        "title": "Reconstruction filter: the shipped weights with a fixed 3x3 Gaussian of σ px after the clip",
+        "title": "Reconstruction filter: a model's weights with a fixed 3x3 Gaussian of σ px before the clip",
         "rows": rows,
         "notes": [
             f"evaluation sets {ev.name}/ (density, orbit, walk, stereo) of the test people and CesiumMan; "

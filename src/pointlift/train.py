@@ -62,13 +62,22 @@ from typing import IO, Literal, cast
 import numpy as np
 import torch
 
-from .data.dataset import PARTNER_KEYS, SHIFT_KEY, CropStream, PairDataset, StepSampler, subjects_of
+from .data.dataset import (
+    PARTNER_KEYS,
+    SHIFT_KEY,
+    CropStream,
+    PairDataset,
+    StepSampler,
+    spread_over_depths,
+    subjects_of,
+)
 from .atomic import atomic_json, atomic_path
 from .config_cli import option
 from .data.manifest import Manifest
 from .errors import PointliftError, fail
 from .nn.arch import build, count_params, in_channels, rgb_of
 from .nn.checkpoint import design_of, init_weights, resume_state, rng_state
+from .nn.refit import refit_output, wider_reference
 from .nn.losses import DEFAULT_LOSS, EXTRA_TERMS, Loss, outline_loss, shift_loss, temporal_loss
 from .splat.params import SplatParams
 from .validation import VAL_SCORE, Scored, ratio_curve, scoring_data
@@ -169,6 +178,9 @@ class TrainConfig:
     fast net with a 1/16 context branch (``pointlift.nn.arch``). Empty with ``--init``: the design that
     model was made with (recorded in its metadata)."""
 
+
+REFIT_VIEWS = 16
+"""Training inputs (whole views, spread over depths) the output layer of a narrowed MLP is refitted on."""
 
 LR_FLOOR = 0.05
 """The cosine schedule ends at this fraction of the peak learning rate."""
@@ -439,6 +451,13 @@ class Trainer:
         self.init_from = None
         if cfg.init and not resume:  # (a resumed run has its own weights; the record keeps what it began from)
             self.init_from = init_weights(cfg.init, self.model, cfg.arch)
+            reference = wider_reference(cfg.init, self.model, cfg.arch)
+            if (
+                reference is not None
+            ):  # a narrower MLP: its output layer as close to the init model as least squares gets
+                views = spread_over_depths(self.pairs.views, REFIT_VIEWS)
+                refit_output(reference, self.model, (self.pairs[i]["input"][None] for i in views))
+                self.init_from += f"; output layer refitted by least squares on {len(views)} training inputs"
         self.opt = torch.optim.Adam(self.model.parameters(), lr=cfg.lr)
         self.loss_fn = Loss(cfg.loss, device)  # fails early when a weights file is missing
         self.use_amp = device.type == "cuda"
