@@ -53,34 +53,14 @@ def refit_start(data: Path, out: Path, held_out: set[str], views: int = 16) -> P
     import torch
 
     from pointlift.data.dataset import PairDataset, spread_over_depths, subjects_of
+    from pointlift.nn.refit import refit_output
 
     if out.exists():
         return out
     old, new = _shipped_and_narrowed()
     people = [p for p in subjects_of(data) if p not in held_out]
     pairs = PairDataset(data, people, first_frames=True, channels=4)
-    seen: dict[str, torch.Tensor] = {}
-    old.out.register_forward_hook(lambda _m, _i, o: seen.__setitem__("delta", o))
-    new.out.register_forward_hook(lambda _m, i, _o: seen.__setitem__("h", i[0]))
-    c = new.in_ch
-    ata = torch.zeros(new.out.in_channels + 1, new.out.in_channels + 1, dtype=torch.float64)
-    atb = torch.zeros(new.out.in_channels + 1, new.out.out_channels, dtype=torch.float64)
-    with torch.no_grad():
-        for i in spread_over_depths(pairs.views, views):
-            x = pairs[i]["input"][None]
-            old(x[:, :3])
-            new(x)
-            h = seen["h"].permute(0, 2, 3, 1).reshape(-1, new.out.in_channels).double()
-            a = torch.cat([h, torch.ones(len(h), 1, dtype=h.dtype)], 1)
-            d = seen["delta"].permute(0, 2, 3, 1).reshape(len(h), 16, 3).double()  # DCR: (cell pixel, rgb)
-            b = torch.cat([d, d.new_zeros(len(h), 16, c - 3)], 2).reshape(len(h), 16 * c)
-            ata += a.T @ a
-            atb += a.T @ b
-        ridge = 1e-4 * ata.diagonal().mean() * torch.eye(len(ata), dtype=ata.dtype)
-        w = torch.linalg.solve(ata + ridge, atb).T.float()  # (16c, hidden + 1)
-        new.out.weight.copy_(w[:, :-1, None, None])
-        assert new.out.bias is not None
-        new.out.bias.copy_(w[:, -1])
+    refit_output(old, new, (pairs[i]["input"][None] for i in spread_over_depths(pairs.views, views)))
     out.parent.mkdir(parents=True, exist_ok=True)
     torch.save({"arch": "fast", "arch_kwargs": CODE, "model": new.state_dict()}, out)
     return out

@@ -103,8 +103,9 @@ def run() -> dict:
         "title": "Reconstruction filter: a model's weights with a fixed 3x3 Gaussian of σ px before the clip",
         "rows": rows,
         "notes": [
-            f"evaluation sets {ev.name}/ (density, orbit, walk, stereo) of the test people and CesiumMan; "
-            "pointlift eval with onnxruntime; every column model / raw input (below 1: better than the input)",
+            f"evaluation sets {ev.name}/ (density: {os.environ.get('POINTLIFT_SMOOTH_VIEWS') or 'all'} views; orbit, "
+            "walk, stereo) of the test people and CesiumMan; pointlift eval with onnxruntime; every column model / "
+            "raw input (below 1: better than the input)",
             "ST-LPIPS and 1-SSIM per input density; orbit / walk: flicker twarp(output) / twarp(input) per depth "
             "(orbit 0.5° a frame, walk: a still camera at 72 Hz); stereo: the same form between eyes 63 mm apart",
             "untrained rows: the filter alone; a model trained with it learns to sharpen where the losses ask",

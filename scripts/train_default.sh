@@ -51,8 +51,8 @@ SHIFT=${SHIFT:-1}
 RECOLOUR=${RECOLOUR:-0.5}
 # the fast net's design: FastNet keywords as JSON without spaces. smooth: the reconstruction filter
 # (a fixed 3x3 Gaussian of 0.5 px before the clip; bench/smooth.py): on the previous default's weights,
-# untrained, walk flicker 0.961/0.950 -> 0.910/0.837 and 1-SSIM at 10k/30k 0.926/0.909 -> 0.896/0.871 of
-# the input's, for ST-LPIPS at 100k 0.651 -> 0.758 and stereo at 6 m 0.975 -> 1.114 that training wins
+# untrained, walk flicker 0.961/0.950 -> 0.911/0.839 and 1-SSIM at 10k/30k 0.926/0.909 -> 0.895/0.869 of
+# the input's, for ST-LPIPS at 100k 0.651 -> 0.739 and stereo at 6 m 0.975 -> 1.098 that training wins
 # back; hidden 60 keeps the design within 0.80 GMAC at 720² (a narrower MLP's output layer starts refitted
 # by least squares to INIT's). '{"in_ch":4,"hidden":44}' reads the splat code as a fourth input channel
 # (bench/code.py); an empty value continues INIT's own design

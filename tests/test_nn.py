@@ -95,6 +95,28 @@ def test_fast_reconstruction_filter_is_a_fixed_gaussian(tmp_path):
     assert all(i in {t.name for t in graph.initializer} for i in pad.input[1:] if i)  # constant pads: folded
 
 
+def test_refit_starts_a_narrower_mlp_where_the_wider_one_was():
+    """FastNet.adopt drops the weakest MLP units; refit_output then solves the output layer so the
+    narrow net's image matches the wide one's on inputs it was not fitted on far better than the
+    dropped units allow, and leaves the reference as it was."""
+    from pointlift.nn.refit import refit_output
+
+    torch.manual_seed(0)
+    wide = build("fast").eval()
+    for p in wide.parameters():  # trained in spirit: a delta spread over all 64 units
+        p.data.add_(0.05 * torch.randn_like(p))
+    narrow = build("fast", hidden=40).eval()
+    narrow.load_state_dict(narrow.adopt(wide.state_dict())[0])
+    before = {k: v.clone() for k, v in wide.state_dict().items()}
+    fit, test = torch.rand(4, 1, 3, 64, 64), torch.rand(1, 3, 64, 96)
+    with torch.no_grad():
+        adopted = float((narrow(test) - wide(test)).abs().mean())
+        refit_output(wide, narrow, fit)
+        refitted = float((narrow(test) - wide(test)).abs().mean())
+    assert refitted < 0.5 * adopted, (refitted, adopted)
+    assert all(torch.equal(v, wide.state_dict()[k]) for k, v in before.items())
+
+
 def test_fast_coarse_branch_starts_at_zero():
     """The 1/16 branch adds nothing until trained, so weights of the design without it load and
     the net computes what that design computes with them."""

@@ -298,7 +298,8 @@ def test_splat_code_design_trains_from_an_rgb_run(data, tmp_path, capsys):
     assert cli([*base, str(code_data), "--out", str(tmp_path / "rgb")]) == 0  # an RGB model ignores the code
     four = [*base, "--arch-kwargs", '{"in_ch": 4, "hidden": 44}', "--init", str(tmp_path / "rgb/last.pt")]
     assert cli([*four, str(code_data), "--out", str(tmp_path / "c4")]) == 0
-    assert "5 of them fitted" in json.loads((tmp_path / "c4/run.json").read_text())["init"]
+    record = json.loads((tmp_path / "c4/run.json").read_text())["init"]
+    assert "5 of them fitted" in record and "refitted by least squares" in record  # 64 units narrowed to 44
     assert cli(["export", str(tmp_path / "c4"), "--out", str(tmp_path / "c4.onnx")]) == 0
     assert read_metadata(tmp_path / "c4.onnx")["input_channels"] == 4
     capsys.readouterr()
