@@ -14,10 +14,8 @@ import torch
 
 from pointlift.export import export_model
 from pointlift.nn.arch import build, count_macs, count_params, in_channels, rgb_of
-from pointlift.nn.checkpoint import design_of
 from pointlift.nn.losses import Loss
 
-REPO = Path(__file__).resolve().parents[1]
 SIZE = 720
 QUICK = os.environ.get("POINTLIFT_BENCH_QUICK") == "1"
 
@@ -36,14 +34,14 @@ def run() -> dict:
 
     reps = 3 if QUICK else 20
     # "fast (1/8 + 1/16)": the fast net with its coarse context branch (bench/context.py);
-    # "fast + code": with the splat code as a fourth input channel (bench/code.py); "fast, shipped design":
-    # models/default's keywords (e.g. the reconstruction filter, bench/smooth.py)
+    # "fast + code": with the splat code as a fourth input channel (bench/code.py); "fast + filter": with
+    # the reconstruction filter (bench/smooth.py)
     designs = {
         "paper": ("paper", {}),
         "fast": ("fast", {}),
         "fast (1/8 + 1/16)": ("fast", {"blocks": 1, "coarse": 3}),
         "fast + code": ("fast", {"in_ch": 4, "hidden": 44}),
-        "fast, shipped design": ("fast", design_of(REPO / "models/default/model.onnx", "fast")),
+        "fast + filter": ("fast", {"hidden": 60, "smooth": 0.5}),
     }
     archs = tuple(designs)
     torch.manual_seed(0)

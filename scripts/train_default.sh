@@ -49,14 +49,14 @@ SHIFT=${SHIFT:-1}
 # training people's palette is narrow (suits, denim, skin) and a model trained on it alone darkened
 # the red shirt of a walking person it never saw to 1.8x the input's L1
 RECOLOUR=${RECOLOUR:-0.5}
-# the fast net's design: FastNet keywords as JSON without spaces. smooth: the reconstruction filter
-# (a fixed 3x3 Gaussian of 0.5 px before the clip; bench/smooth.py): on the previous default's weights,
-# untrained, walk flicker 0.961/0.950 -> 0.911/0.839 and 1-SSIM at 10k/30k 0.926/0.909 -> 0.895/0.869 of
-# the input's, for ST-LPIPS at 100k 0.651 -> 0.739 and stereo at 6 m 0.975 -> 1.098 that training wins
-# back; hidden 60 keeps the design within 0.80 GMAC at 720² (a narrower MLP's output layer starts refitted
-# by least squares to INIT's). '{"in_ch":4,"hidden":44}' reads the splat code as a fourth input channel
-# (bench/code.py); an empty value continues INIT's own design
-ARCH_KWARGS=${ARCH_KWARGS-'{"hidden":60,"smooth":0.5}'}
+# the fast net's design: FastNet keywords as JSON without spaces; empty continues INIT's own design.
+# '{"in_ch":4,"hidden":44}' reads the splat code as a fourth input channel (bench/code.py);
+# '{"hidden":60,"smooth":0.5}' adds the reconstruction filter (bench/smooth.py). On the previous default's
+# weights, untrained, it brings walk flicker 0.961/0.950 -> 0.911/0.839 and 1-SSIM at 10k/30k 0.926/0.909 ->
+# 0.895/0.869 of the input's, for ST-LPIPS at 100k 0.651 -> 0.739 and stereo at 6 m 0.975 -> 1.098; 1800 steps
+# of it from the previous default (validation chose step 600, 0.914 vs 0.886) left walk 0.926/0.856 and
+# stereo at 6 m 1.080, so it is not the default design
+ARCH_KWARGS=${ARCH_KWARGS:-}
 # the splat pass's parameters over the SplatParams defaults (a JSON file or a model), empty for the
 # defaults; the model's metadata carries them to the viewer
 SPLAT=${SPLAT:-}

@@ -54,8 +54,7 @@ def test_tiny_run_of_the_default_model_script(tmp_path, humans):
     run = next((tmp_path / "work").glob("run_fast_*"))
     info = json.loads((run / "run.json").read_text())
     assert info["init"].startswith("model.onnx (fast") and info["config"]["temporal"] == 0.5
-    # the script's design (the reconstruction filter), recorded in the model for `train --init` to continue
-    assert "smooth" in info["config"]["arch_kwargs"]
+    # the run's design, recorded in the model for `train --init` to continue
     assert json.loads(meta["pointlift.training"])["arch_kwargs"] == info["config"]["arch_kwargs"]
     assert info["config"]["outline"] == 2 and "outline term × 2" in card
     assert info["config"]["shift"] == 3 and "shift term × 3" in card

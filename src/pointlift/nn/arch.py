@@ -28,8 +28,8 @@ are multiples of ``STRIDES[arch]``:
   of the 1/8 convolutions, and at 1/16 a 3x3 conv costs a quarter. Its last
   conv starts at zero, so weights of the design without it load into the
   shared layers and the net starts as that one (``bench/context.py``).
-  Optional reconstruction filter (``smooth=SIGMA``, the shipped default's design with
-  ``hidden=60``: 0.80 GMAC): a fixed 3x3 Gaussian before the clip (``Smooth``), exported as an
+  Optional reconstruction filter (``smooth=SIGMA``; with ``hidden=60`` within 0.80 GMAC):
+  a fixed 3x3 Gaussian before the clip (``Smooth``), exported as an
   edge Pad and a depthwise Conv. The splat image's texture edges jump from pixel to pixel as
   a person moves; the filter steadies them (``bench/smooth.py``). Not trained and not loaded
   from a file: the design's sigma is the filter.
