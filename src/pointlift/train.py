@@ -75,7 +75,7 @@ from .atomic import atomic_json, atomic_path
 from .config_cli import option
 from .data.manifest import Manifest
 from .errors import PointliftError, fail
-from .nn.arch import build, count_params, in_channels, rgb_of
+from .nn.arch import FastNet, build, count_params, in_channels, rgb_of
 from .nn.checkpoint import design_of, init_weights, resume_state, rng_state
 from .nn.refit import refit_output, wider_reference
 from .nn.losses import DEFAULT_LOSS, EXTRA_TERMS, Loss, outline_loss, shift_loss, temporal_loss
@@ -456,7 +456,8 @@ class Trainer:
                 reference is not None
             ):  # a narrower MLP: its output layer as close to the init model as least squares gets
                 views = spread_over_depths(self.pairs.views, REFIT_VIEWS)
-                refit_output(reference, self.model, (self.pairs[i]["input"][None] for i in views))
+                model = cast(FastNet, self.model)  # wider_reference found one: a fast net
+                refit_output(reference, model, (self.pairs[i]["input"][None] for i in views))
                 self.init_from += f"; output layer refitted by least squares on {len(views)} training inputs"
         self.opt = torch.optim.Adam(self.model.parameters(), lr=cfg.lr)
         self.loss_fn = Loss(cfg.loss, device)  # fails early when a weights file is missing

@@ -9,13 +9,17 @@ equations over the pixels of a few inputs; no targets needed), solved here in fl
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterable
+from typing import cast
 
 import torch
 from torch import nn
 
+from .arch import FastNet
 
-def refit_output(reference: nn.Module, model: nn.Module, inputs: Iterable[torch.Tensor], ridge: float = 1e-4) -> None:
+
+def refit_output(reference: FastNet, model: FastNet, inputs: Iterable[torch.Tensor], ridge: float = 1e-4) -> None:
     """Set ``model.out`` (weights and bias) so that ``model``'s delta matches ``reference``'s on
     ``inputs`` (NCHW, ``model``'s channels; ``reference`` sees its own first channels). Both are fast
     nets; channels the reference lacks (e.g. the splat code) get a delta of zero."""
@@ -41,21 +45,21 @@ def refit_output(reference: nn.Module, model: nn.Module, inputs: Iterable[torch.
             reg = ridge * ata.diagonal().mean() * torch.eye(len(ata), dtype=ata.dtype)
             w = torch.linalg.solve(ata + reg, atb).T.float()  # (16 c, hidden + 1)
             model.out.weight.copy_(w[:, :-1, None, None])
-            model.out.bias.copy_(w[:, -1])
+            cast(torch.Tensor, model.out.bias).copy_(w[:, -1])  # made with bias=True
     finally:
         for hook in hooks:
             hook.remove()
 
 
-def wider_reference(path, model: nn.Module, arch: str) -> nn.Module | None:
+def wider_reference(path: str | os.PathLike, model: nn.Module, arch: str) -> FastNet | None:
     """The model of ``path`` in its own design when its per-cell MLP is wider than ``model``'s (so
     that ``FastNet.adopt`` dropped units and ``refit_output`` is worth running), else None."""
     from .arch import build
     from .checkpoint import design_of, init_weights
 
-    if arch != "fast":
+    if arch != "fast" or not isinstance(model, FastNet):
         return None
-    reference = build(arch, **design_of(path, arch))
+    reference = cast(FastNet, build(arch, **design_of(path, arch)))
     if reference.mix.out_channels <= model.mix.out_channels:
         return None
     init_weights(path, reference, arch)
