@@ -77,8 +77,8 @@ def _to_onnx_bytes(model: torch.nn.Module, opset: int, size: int) -> bytes:
 
 
 def strip_identities(proto: onnx.ModelProto) -> None:
-    """Turn Constant nodes into initializers, remove Identity nodes (the exporter emits them for de-duplicated weights) by
-    wiring their consumers to their input and fold arithmetic on constants: engines then see only real layers."""
+    """Turn Constant nodes into initializers and remove Identity nodes (the exporter emits them for de-duplicated weights) by
+    wiring their consumers to their input: engines then see only real layers."""
     graph = proto.graph
     outputs = {o.name for o in graph.output}
     alias: dict[str, str] = {}
@@ -99,7 +99,6 @@ def strip_identities(proto: onnx.ModelProto) -> None:
                 node.input[i] = alias[name]
     del graph.node[:]
     graph.node.extend(keep)
-    fold_constants(proto)
 
 
 def fold_constants(proto: onnx.ModelProto) -> None:
@@ -176,6 +175,7 @@ def export_model(
 
     proto = onnx.load_from_string(_to_onnx_bytes(model.eval(), opset, s * 8))
     strip_identities(proto)
+    fold_constants(proto)
     onnx.checker.check_model(proto)
     full = {
         "arch": model.arch,

@@ -451,10 +451,9 @@ class Trainer:
         self.init_from = None
         if cfg.init and not resume:  # (a resumed run has its own weights; the record keeps what it began from)
             self.init_from = init_weights(cfg.init, self.model, cfg.arch)
+            # a narrower MLP than the init model's: its output layer as close to that model as least squares gets
             reference = wider_reference(cfg.init, self.model, cfg.arch)
-            if (
-                reference is not None
-            ):  # a narrower MLP: its output layer as close to the init model as least squares gets
+            if reference is not None:
                 views = spread_over_depths(self.pairs.views, REFIT_VIEWS)
                 model = cast(FastNet, self.model)  # wider_reference found one: a fast net
                 refit_output(reference, model, (self.pairs[i]["input"][None] for i in views))
