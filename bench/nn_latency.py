@@ -41,7 +41,7 @@ def run() -> dict:
         "fast": ("fast", {}),
         "fast (1/8 + 1/16)": ("fast", {"blocks": 1, "coarse": 3}),
         "fast + code": ("fast", {"in_ch": 4, "hidden": 44}),
-        "fast + filter": ("fast", {"hidden": 60, "smooth": 0.5}),
+        "fast + filter": ("fast", {"hidden": 58, "smooth": 1.0}),
     }
     archs = tuple(designs)
     torch.manual_seed(0)

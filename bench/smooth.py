@@ -4,8 +4,10 @@ A splat square snaps from pixel to pixel as its point moves, so a texture edge i
 jumps where the target's glides, and a network that sees one frame cannot tell where between two
 pixels the edge is: on a walking person the default model without the filter changed from frame
 to frame almost as much as its input (walk flicker 0.96 / 0.95 at 1 / 2 m), most of it on stripes
-and seams inside the body. A fixed 3x3 Gaussian before the net's clip trades a little sharpness
-for steadiness. Here a model's weights (POINTLIFT_SMOOTH_BASE, default the shipped model) run
+and seams inside the body. A fixed 3x3 Gaussian before the net's clip, over the pixels the splats
+cover only (a normalised convolution: no white background bleeds into the outline, which a plain
+blur did and which cost stereo at 6 m, 0.975 -> 1.10 of the input's at σ 0.5), trades a little
+sharpness for steadiness. Here a model's weights (POINTLIFT_SMOOTH_BASE, default the shipped model) run
 with the filter at each SIGMA, untrained (what the filter alone does), beside any trained models
 given, all scored by `pointlift eval` (onnxruntime) on the test people of
 scripts/train_default.sh: ST-LPIPS and 1-SSIM per density, flicker on an orbit (0.5 degrees a
@@ -14,7 +16,7 @@ each model / raw input.
 
 Evaluation sets: POINTLIFT_SMOOTH_EVAL (a folder with density/, orbit/, walk/ and stereo/, e.g.
 scripts/train_default.sh's eval folder), else small ones generated once into .cache/bench_smooth.
-POINTLIFT_SMOOTH_SIGMAS (default 0,0.35,0.5,0.7); POINTLIFT_SMOOTH_MODELS: more ONNX files to
+POINTLIFT_SMOOTH_SIGMAS (default 0,0.5,0.7,1); POINTLIFT_SMOOTH_MODELS: more ONNX files to
 score (comma-separated, e.g. a model trained with the filter); POINTLIFT_SMOOTH_VIEWS: density
 views scored (default all).
 """
@@ -48,19 +50,23 @@ def eval_sets(work: Path) -> Path:
 
 
 def with_filter(sigma: float, out: Path) -> Path:
-    """BASE's weights in its design with the filter at ``sigma`` (0: none)."""
+    """BASE's weights in its design with the filter at ``sigma`` (0: none), exported afresh (seconds):
+    the scores are kept under the exported file's digest, so a changed filter is scored again."""
     from pointlift.export import export_model
     from pointlift.model_meta import read_metadata
     from pointlift.nn.arch import build
     from pointlift.nn.checkpoint import design_of, init_weights
 
-    if not out.exists():  # named by BASE's digest: another model gets new files
-        design = {k: v for k, v in design_of(BASE, "fast").items() if k != "smooth"}
-        net = build("fast", **design, **({"smooth": sigma} if sigma else {}))
-        init_weights(BASE, net, "fast")
-        auto = ("arch", "input_name", "output_name", "stride", "input_channels", "layout", "format", "eval")
-        export_model(net, out, {k: v for k, v in read_metadata(BASE).items() if k not in auto})
+    design = {k: v for k, v in design_of(BASE, "fast").items() if k != "smooth"}
+    net = build("fast", **design, **({"smooth": sigma} if sigma else {}))
+    init_weights(BASE, net, "fast")
+    auto = ("arch", "input_name", "output_name", "stride", "input_channels", "layout", "format", "eval")
+    export_model(net, out, {k: v for k, v in read_metadata(BASE).items() if k not in auto})
     return out
+
+
+def digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()[:12]
 
 
 def score(model: Path, ev: Path, out: Path) -> dict:
@@ -87,20 +93,18 @@ def score(model: Path, ev: Path, out: Path) -> dict:
 def run() -> dict:
     work = REPO / ".cache/bench_smooth"
     ev = eval_sets(work)
-    sigmas = [float(s) for s in os.environ.get("POINTLIFT_SMOOTH_SIGMAS", "0,0.35,0.5,0.7").split(",")]
-    digest = hashlib.sha256(BASE.read_bytes()).hexdigest()[:12]
+    sigmas = [float(s) for s in os.environ.get("POINTLIFT_SMOOTH_SIGMAS", "0,0.5,0.7,1").split(",")]
     rows = []
     for sigma in sigmas:
-        model = with_filter(sigma, work / f"default_{digest}_s{sigma:g}.onnx")
+        model = with_filter(sigma, work / f"{BASE.stem}_s{sigma:g}.onnx")
         label = f"{BASE.parent.name}/{BASE.name} weights, " + (f"filter σ {sigma:g} px" if sigma else "no filter")
-        rows.append({"model": label} | score(model, ev, work / f"default_{digest}_s{sigma:g}"))
+        rows.append({"model": label} | score(model, ev, work / f"model_{digest(model)}"))
     for extra in filter(None, os.environ.get("POINTLIFT_SMOOTH_MODELS", "").split(",")):
         path = Path(extra)
-        digest = hashlib.sha256(path.read_bytes()).hexdigest()[:12]
-        rows.append({"model": f"{path.parent.name}/{path.name}"} | score(path, ev, work / f"model_{digest}"))
+        rows.append({"model": f"{path.parent.name}/{path.name}"} | score(path, ev, work / f"model_{digest(path)}"))
     return {
         "name": "smooth",
-        "title": "Reconstruction filter: a model's weights with a fixed 3x3 Gaussian of σ px before the clip",
+        "title": "Reconstruction filter: a model's weights with a fixed 3x3 Gaussian of σ px over the covered pixels",
         "rows": rows,
         "notes": [
             f"evaluation sets {ev.name}/ (density: {os.environ.get('POINTLIFT_SMOOTH_VIEWS') or 'all'} views; orbit, "
@@ -108,6 +112,7 @@ def run() -> dict:
             "raw input (below 1: better than the input)",
             "ST-LPIPS and 1-SSIM per input density; orbit / walk: flicker twarp(output) / twarp(input) per depth "
             "(orbit 0.5° a frame, walk: a still camera at 72 Hz); stereo: the same form between eyes 63 mm apart",
-            "untrained rows: the filter alone; a model trained with it learns to sharpen where the losses ask",
+            "untrained rows: the filter alone on BASE's MLP (hidden 64 is 0.84 GMAC with the filter; a trained default "
+            "narrows it to 58 for the 0.80 budget); a model trained with it learns to sharpen where the losses ask",
         ],
     }

@@ -15,7 +15,7 @@ from pointlift.nn.arch import build, count_macs, count_params, depth_to_space, r
 
 # the README lists the same ops (the fast net in the browser engine: one shader pass each)
 ALLOWED_FAST_OPS = {"Conv", "Relu", "Clip", "Add", "Concat", "DepthToSpace", "SpaceToDepth"}
-SMOOTH_DESIGN = {"hidden": 60, "smooth": 0.5}  # the reconstruction filter within the 720² budget
+SMOOTH_DESIGN = {"hidden": 58, "smooth": 1.0}  # the reconstruction filter within the 720² budget
 
 
 @pytest.mark.parametrize("arch", ["paper", "fast"])
@@ -55,44 +55,55 @@ def test_fast_is_small_identity_at_start():
             assert torch.allclose(net(x), x)  # untrained = identity (global residual, zero last layer)
 
 
-def _blur3(x: np.ndarray, sigma: float) -> np.ndarray:
-    """Plain reference of the fast net's filter: each output pixel the normalised Gaussian-weighted
-    sum of its 3x3 neighbourhood, the border pixels repeated (x: C, H, W)."""
-    h, w = x.shape[1:]
-    pad = np.pad(x, ((0, 0), (1, 1), (1, 1)), mode="edge")
+def _covered_blur(x: np.ndarray, y: np.ndarray, sigma: float) -> np.ndarray:
+    """The reconstruction filter written out: each pixel of ``y`` that the input ``x`` covers (its
+    RGB sum 1/50 or more below white) becomes the 3x3-Gaussian-weighted mean of its covered
+    neighbours, the border pixels repeated; an uncovered pixel keeps its value (x, y: C, H, W)."""
+    h, w = y.shape[1:]
+    cover = np.clip(50 * (3 - x[:3].sum(0)), 0, 1)[None]
     taps = [(dy, dx, np.exp(-(dy * dy + dx * dx) / (2 * sigma**2))) for dy in (-1, 0, 1) for dx in (-1, 0, 1)]
     total = sum(wt for _, _, wt in taps)
-    return sum(wt * pad[:, 1 + dy : 1 + dy + h, 1 + dx : 1 + dx + w] for dy, dx, wt in taps) / total
+
+    def blur(t: np.ndarray) -> np.ndarray:
+        pad = np.pad(t, ((0, 0), (1, 1), (1, 1)), mode="edge")
+        return sum(wt * pad[:, 1 + dy : 1 + dy + h, 1 + dx : 1 + dx + w] for dy, dx, wt in taps) / total
+
+    return y + cover * (blur(y * cover) / (blur(cover) + 1e-4) - y)
 
 
-def test_fast_reconstruction_filter_is_a_fixed_gaussian(tmp_path):
-    """FastNet(smooth=S): the net's image through a 3x3 Gaussian of S px with the border repeated,
-    then the clip (untrained: the input blurred), never trained, within the budget with hidden 60, exported as an
-    edge Pad and a depthwise Conv that onnxruntime runs as torch does."""
+def test_fast_reconstruction_filter_blurs_only_what_the_splats_cover(tmp_path):
+    """FastNet(smooth=S): the net's image through a Gaussian of S px over the covered pixels,
+    then the clip (untrained: the input so filtered); the white background and a uniform patch's
+    rim stay exact (no white bleeds in, where a plain blur mixed it); never trained; within the
+    720² budget with hidden 58; exported to ops the browser engine runs, onnxruntime as torch."""
     torch.manual_seed(0)
     net = build("fast", **SMOOTH_DESIGN).eval()
-    x = torch.rand(1, 3, 40, 48)
+    x = torch.ones(1, 3, 40, 48)
+    x[:, :, 8:30, 10:40] = torch.rand(1, 3, 22, 30) * 0.9  # a person on the white background
     with torch.no_grad():
         y = net(x)
-    np.testing.assert_allclose(y[0].numpy(), _blur3(x[0].numpy(), 0.5), atol=1e-6)
-    with torch.no_grad():  # the clip comes after the filter: a delta past [0, 1] is filtered first
-        net.out.bias.fill_(0.4)
-        np.testing.assert_allclose(net(x)[0].numpy(), np.clip(_blur3(x[0].numpy() + 0.4, 0.5), 0, 1), atol=1e-6)
+    np.testing.assert_allclose(y[0].numpy(), _covered_blur(x[0].numpy(), x[0].numpy(), 1.0), atol=1e-5)
+    assert torch.equal(y[..., :8, :], x[..., :8, :])  # the background is not touched
+    patch = torch.ones(1, 3, 40, 48)
+    patch[:, :, 8:30, 10:40] = torch.tensor([0.2, 0.5, 0.7])[:, None, None]
+    with torch.no_grad():
+        np.testing.assert_allclose(net(patch).numpy(), patch.numpy(), atol=1e-3)  # its rim keeps its colour
+        net.out.bias.fill_(0.4)  # the clip comes after the filter: a delta past [0, 1] is filtered first
+        want = np.clip(_covered_blur(x[0].numpy(), x[0].numpy() + 0.4, 1.0), 0, 1)
+        np.testing.assert_allclose(net(x)[0].numpy(), want, atol=1e-5)
         net.out.bias.zero_()
-    assert not any(p.requires_grad for p in net.smooth.parameters())
-    assert count_params(net) == count_params(build("fast", hidden=60))  # nothing to learn in it
-    assert count_macs(net, 720, 720) <= 0.805e9 < count_macs(build("fast", smooth=0.5), 720, 720)
+    assert count_params(net) == count_params(build("fast", hidden=58))  # nothing to learn in it
+    assert count_macs(net, 720, 720) <= 0.805e9 < count_macs(build("fast", smooth=1.0), 720, 720)
     for p in net.parameters():  # trained in spirit
-        if p.requires_grad:
-            p.data.add_(0.02 * torch.randn_like(p))
+        p.data.add_(0.02 * torch.randn_like(p))
     meta = {"tile": 64, "splat": {}, "input_points": {}, "eval": {}, "training": {}}
     info = export_model(net, tmp_path / "s.onnx", meta)
     graph = onnx.load(str(tmp_path / "s.onnx")).graph
     ops = collections.Counter(n.op_type for n in graph.node)
-    assert set(ops) <= ALLOWED_FAST_OPS | {"Pad"} and ops["Pad"] == 1 and info["parity"] < 1e-4
-    pad = next(n for n in graph.node if n.op_type == "Pad")
-    assert [a.s for a in pad.attribute if a.name == "mode"] == [b"edge"]
-    assert all(i in {t.name for t in graph.initializer} for i in pad.input[1:] if i)  # constant pads: folded
+    assert set(ops) <= ALLOWED_FAST_OPS | {"Pad", "Mul", "Div", "Sub"} and info["parity"] < 1e-4
+    pads = [n for n in graph.node if n.op_type == "Pad"]
+    assert [a.s for n in pads for a in n.attribute if a.name == "mode"] == [b"edge"] * 2
+    assert all(i in {t.name for t in graph.initializer} for n in pads for i in n.input[1:] if i)  # folded
 
 
 def test_refit_starts_a_narrower_mlp_where_the_wider_one_was():

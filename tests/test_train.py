@@ -260,26 +260,27 @@ def test_init_starts_from_an_onnx_model_or_a_checkpoint(data, tmp_path, capsys):
 
 
 def test_a_design_with_the_output_filter_trains_and_is_continued(data, tmp_path):
-    """--arch-kwargs '{"smooth": S}' trains the fast net with its fixed output filter (left as it
-    is), the export records the design, and --init of that model without --arch-kwargs continues
-    it: the same filter, the same image."""
+    """--arch-kwargs '{"smooth": S}' trains the fast net with its fixed output filter (the design's,
+    never stored as weights), the export records the design, and --init of that model without
+    --arch-kwargs continues it: the same filter, the same image."""
     import onnxruntime as ort
 
     from pointlift.nn.arch import gaussian3
 
     base = ["train", "--steps", "2", "--crop", "32", "--lr", "1e-2", "--no-progress"]
-    design = '{"hidden": 60, "smooth": 0.5}'
+    design = '{"hidden": 58, "smooth": 1.0}'
     assert cli([*base, str(data), "--out", str(tmp_path / "a"), "--arch-kwargs", design]) == 0
     weights, ckpt = _weights(tmp_path / "a")
-    assert ckpt["arch_kwargs"] == {"hidden": 60, "smooth": 0.5}
-    assert torch.equal(weights["smooth.weight"], gaussian3(0.5).expand(3, 1, 3, 3))  # not trained
+    assert ckpt["arch_kwargs"] == {"hidden": 58, "smooth": 1.0}
+    assert not any(k.startswith("smooth.") for k in weights)  # nothing of it is trained or stored
     assert cli(["export", str(tmp_path / "a"), "--out", str(tmp_path / "a.onnx")]) == 0
-    assert read_metadata(tmp_path / "a.onnx")["training"]["arch_kwargs"] == {"hidden": 60, "smooth": 0.5}
+    assert read_metadata(tmp_path / "a.onnx")["training"]["arch_kwargs"] == {"hidden": 58, "smooth": 1.0}
     assert (
         cli([*base, "--lr", "1e-12", str(data), "--out", str(tmp_path / "b"), "--init", str(tmp_path / "a.onnx")]) == 0
     )
     model, ckpt = load_checkpoint(tmp_path / "b", "last")
-    assert ckpt["arch_kwargs"] == {"hidden": 60, "smooth": 0.5}
+    assert ckpt["arch_kwargs"] == {"hidden": 58, "smooth": 1.0}
+    assert torch.equal(model.smooth.kernel, gaussian3(1.0))
     x = torch.rand(1, 3, 64, 64)
     sess = ort.InferenceSession(str(tmp_path / "a.onnx"), providers=["CPUExecutionProvider"])
     want = sess.run(None, {"input": x.numpy()})[0]

@@ -28,11 +28,12 @@ are multiples of ``STRIDES[arch]``:
   of the 1/8 convolutions, and at 1/16 a 3x3 conv costs a quarter. Its last
   conv starts at zero, so weights of the design without it load into the
   shared layers and the net starts as that one (``bench/context.py``).
-  Optional reconstruction filter (``smooth=SIGMA``; with ``hidden=60`` within 0.80 GMAC):
-  a fixed 3x3 Gaussian before the clip (``Smooth``), exported as an
-  edge Pad and a depthwise Conv. The splat image's texture edges jump from pixel to pixel as
-  a person moves; the filter steadies them (``bench/smooth.py``). Not trained and not loaded
-  from a file: the design's sigma is the filter.
+  Optional reconstruction filter (``smooth=SIGMA``; with ``hidden=58`` within 0.80 GMAC):
+  a fixed 3x3 Gaussian before the clip over the pixels the splats cover (``Smooth``: a
+  normalised convolution, so no white background bleeds into the outline), exported as a 1x1
+  and two edge-padded 3x3 convs, Concat, Mul, Div and Sub. The splat image's texture edges
+  jump from pixel to pixel as a person moves; the filter steadies them (``bench/smooth.py``).
+  Not trained and not loaded from a file: the design's sigma is the filter.
 
 Input channels (``in_ch``, the model metadata's ``input_channels``): 3 is RGB; 4 adds the
 splat code the splat pass writes into alpha (``SplatParams.CODE_EDGE``: 1 at the point,
@@ -248,20 +249,49 @@ def _run_blocks(blocks: nn.ModuleList, h: torch.Tensor) -> torch.Tensor:
     return h
 
 
-class Smooth(nn.Conv2d):
-    """A fixed 3x3 Gaussian of ``sigma`` pixels per channel, the border replicated: the fast
-    net's reconstruction filter. A splat square snaps from pixel to pixel as its point moves, so
-    a texture edge in the splat image jumps where the target's glides, and a network that sees
-    one frame cannot tell where between two pixels the edge is. Half a pixel of blur trades a
-    little sharpness for steadiness in motion (bench/smooth.py). The weights are not trained: the
-    net learns to sharpen before them where its losses ask."""
+class Smooth(nn.Module):
+    """The fast net's reconstruction filter: a fixed 3x3 Gaussian of ``sigma`` pixels over the
+    pixels the splats cover, none elsewhere. A splat square snaps from pixel to pixel as its point
+    moves, so a texture edge in the splat image jumps where the target's glides, and a network that
+    sees one frame cannot tell where between two pixels the edge is; half a pixel to a pixel of
+    blur trades a little sharpness for steadiness in motion (bench/smooth.py). Blurring across the
+    outline mixed the white background into the person's rim, the error a 6 m view is made of, so
+    the blur is a normalised convolution: each covered pixel becomes the weighted mean of its
+    covered neighbours, ``blur(y * c) / blur(c)``, and an uncovered one (background, a hole the net
+    fills) keeps its value. Coverage ``c`` is the input pixel's distance from the white background
+    (``SplatParams.background``), ``clip(K * (3 - r - g - b), 0, 1)``: 1 once the channel sum is
+    ``1/K`` below white. Nothing here is trained, and the weights are the design's (buffers that
+    no file overrides): the net learns to sharpen before the filter where its losses ask."""
+
+    K = 50.0  # coverage gain: a splat within 1/50 of white in its channel sum reads as background
+    cover_w: torch.Tensor
+    cover_b: torch.Tensor
+    kernel: torch.Tensor
 
     def __init__(self, channels: int, sigma: float):
-        super().__init__(channels, channels, 3, padding=1, padding_mode="replicate", groups=channels, bias=False)
-        self.sigma = sigma
-        self.weight.requires_grad_(False)
-        with torch.no_grad():
-            self.weight.copy_(gaussian3(sigma).expand(channels, 1, 3, 3))
+        super().__init__()
+        self.sigma, self.channels = sigma, channels
+        cover = torch.zeros(1, channels, 1, 1)
+        cover[:, :3] = -self.K  # the RGB channels decide (a fourth, the splat code, passes through)
+        self.register_buffer("cover_w", cover, persistent=False)
+        self.register_buffer("cover_b", torch.tensor([3 * self.K]), persistent=False)
+        self.register_buffer("kernel", gaussian3(sigma), persistent=False)
+
+    def forward(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+        """``y`` (the net's image) filtered over the pixels that ``x`` (its input) covers."""
+        c1 = torch.clamp(F.conv2d(x, self.cover_w, self.cover_b), 0.0, 1.0)
+        weight = F.conv2d(F.pad(c1, (1, 1, 1, 1), mode="replicate"), self.kernel)
+        # one channel of coverage, repeated by Concat: the browser engine multiplies images of one shape
+        c, weight = (torch.cat([t] * self.channels, dim=1) for t in (c1, weight))
+        kernel = self.kernel.expand(self.channels, 1, 3, 3)
+        mean = F.conv2d(F.pad(y * c, (1, 1, 1, 1), mode="replicate"), kernel, groups=self.channels)
+        # weight >= the centre tap where c = 1; the 1e-4 (a normal half float, for the viewer's fp16 textures)
+        # only keeps 0 / 0 away where c = 0
+        return y + c * (mean / (weight + 1e-4) - y)
+
+    def macs(self, pixels: int) -> int:
+        """Multiply-accumulates of its three convolutions over ``pixels`` pixels (count_macs)."""
+        return pixels * (self.channels + 9 + 9 * self.channels)
 
 
 class FastNet(nn.Module):
@@ -325,7 +355,7 @@ class FastNet(nn.Module):
         y = self.shuffle4(x4 + self.out(h))
         # the filter before the clip: the net can outweigh it where a loss asks for a sharp edge (past [0, 1]
         # beside a white background, say), so it costs sharpness only where steadiness is worth more
-        return clamp01(self.smooth(y) if hasattr(self, "smooth") else y)
+        return clamp01(self.smooth(x, y) if hasattr(self, "smooth") else y)
 
     def adopt(self, state: dict[str, torch.Tensor]) -> tuple[dict[str, torch.Tensor], int]:
         """``state`` of a fast net with fewer input channels or another MLP width, fitted to
@@ -421,16 +451,19 @@ def count_params(model: nn.Module) -> int:
 
 
 def count_macs(model: nn.Module, height: int = 720, width: int = 720) -> int:
-    """Multiply-accumulates of one forward pass at ``height`` x ``width`` (convs only:
-    they are all but a rounding error of the work)."""
+    """Multiply-accumulates of one forward pass at ``height`` x ``width`` (convs only, the
+    filter's included: they are all but a rounding error of the work)."""
     macs = 0
 
     def hook(mod, inp, out):
         nonlocal macs
+        if isinstance(mod, Smooth):  # its convolutions are functional: it counts them itself
+            macs += mod.macs(out.shape[-2] * out.shape[-1])
+            return
         k = mod.weight.shape[1] * mod.weight.shape[2] * mod.weight.shape[3]
         macs += out.numel() // out.shape[0] * k
 
-    handles = [m.register_forward_hook(hook) for m in model.modules() if isinstance(m, nn.Conv2d)]
+    handles = [m.register_forward_hook(hook) for m in model.modules() if isinstance(m, (nn.Conv2d, Smooth))]
     try:
         with torch.no_grad():
             model.eval()

@@ -182,8 +182,6 @@ def init_weights(path: str | os.PathLike, model: torch.nn.Module, arch: str) -> 
             raise fail(path, f"is a {ckpt['arch']!r} checkpoint, this run trains {arch!r}")
         state = ckpt["model"]
     own = model.state_dict()
-    if "smooth.weight" in state and "smooth.weight" in own:  # a fixed filter: this design's sigma, not the file's
-        state = {**state, "smooth.weight": own["smooth.weight"]}
     adopt = getattr(model, "adopt", None)  # a net that can fit an earlier design's tensors (FastNet)
     state, fitted = adopt(state) if adopt else (state, 0)
     shared = [k for k in own if k in state]
