@@ -51,11 +51,10 @@ SHIFT=${SHIFT:-1}
 RECOLOUR=${RECOLOUR:-0.5}
 # the fast net's design: FastNet keywords as JSON without spaces; empty continues INIT's own design.
 # '{"in_ch":4,"hidden":44}' reads the splat code as a fourth input channel (bench/code.py);
-# '{"hidden":60,"smooth":0.5}' adds the reconstruction filter (bench/smooth.py). On the previous default's
-# weights, untrained, it brings walk flicker 0.961/0.950 -> 0.911/0.839 and 1-SSIM at 10k/30k 0.926/0.909 ->
-# 0.895/0.869 of the input's, for ST-LPIPS at 100k 0.651 -> 0.739 and stereo at 6 m 0.975 -> 1.098; 1800 steps
-# of it from the previous default (validation chose step 600, 0.914 vs 0.886) left walk 0.926/0.856 and
-# stereo at 6 m 1.080, so it is not the default design
+# '{"hidden":58,"smooth":1.0}' adds the reconstruction filter (bench/smooth.py), the shipped model's design: a
+# 1 px Gaussian over the pixels the splats cover. On the previous default's weights, untrained, it brought walk
+# flicker 0.961/0.950 -> 0.894/0.803 and stereo at 6 m 0.975 -> 0.836 of the input's, for ST-LPIPS at 100k
+# 0.651 -> 0.700; 900 steps of it from that model (validation chose step 300) gave the shipped model's card
 ARCH_KWARGS=${ARCH_KWARGS:-}
 # the splat pass's parameters over the SplatParams defaults (a JSON file or a model), empty for the
 # defaults; the model's metadata carries them to the viewer
