@@ -25,6 +25,7 @@ from common import REPO, Stage, humans_dir
 from _variants import script_default  # common put bench/ on the path
 
 CARRIED_RUN = REPO / ".gpu" / "run"
+SHIPPED = REPO / "models" / "default" / "model.onnx"
 PACK = (
     "last.pt",
     "best.pt",
@@ -163,6 +164,12 @@ def main(argv=None) -> int:
 
         resumed_from = load_checkpoint_dict(run / "last.pt")["step"]
     reserve = 25 if st.dry else 60  # export + two evaluations + packing
+    # the recipe's design; where it is left to --init (as train_default.sh does), the shipped model's own,
+    # since this run starts from scratch
+    from pointlift.nn.checkpoint import design_of
+
+    design = script_default("ARCH_KWARGS") or json.dumps(design_of(SHIPPED, "fast"), separators=(",", ":"))
+    design = "" if design == "{}" else design
     args = (
         [
             f"{data}.trainval",
@@ -202,7 +209,7 @@ def main(argv=None) -> int:
             0,
             "--no-progress",
         ]
-        + (["--arch-kwargs", script_default("ARCH_KWARGS")] if script_default("ARCH_KWARGS") else [])
+        + (["--arch-kwargs", design] if design else [])
         + (["--resume"] if resumed_from is not None else [])
         + (["--device", "cpu", "--workers", "0"] if st.dry else [])
     )
@@ -213,7 +220,7 @@ def main(argv=None) -> int:
     info = json.loads((run / "run.json").read_text())
     cli("export", run, "--out", run / "model.onnx", timeout=120)
     evals = {}
-    for key, model in (("new", run / "model.onnx"), ("default", REPO / "models" / "default" / "model.onnx")):
+    for key, model in (("new", run / "model.onnx"), ("default", SHIPPED)):
         st.part(
             f"eval {key}",
             cli,
