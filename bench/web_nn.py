@@ -22,6 +22,11 @@ OUT = REPO / ".cache" / "bench-web-nn"  # inside the repo: the dev server serves
 TILE = 720
 
 
+# "fast + filter": the fast net with its reconstruction filter (bench/smooth.py), whose full-resolution
+# passes are what a browser engine pays for it
+DESIGNS = {"fast": ("fast", {}), "paper": ("paper", {}), "fast + filter": ("fast", {"hidden": 58, "smooth": 1.0})}
+
+
 def _models() -> dict[str, str]:
     sys.path.insert(0, str(REPO / "src"))
     import torch
@@ -32,8 +37,8 @@ def _models() -> dict[str, str]:
 
     OUT.mkdir(parents=True, exist_ok=True)
     paths = {}
-    for arch in ("fast", "paper"):
-        path = OUT / f"{arch}_{TILE}.onnx"
+    for name, (arch, kwargs) in DESIGNS.items():
+        path = OUT / f"{name.replace(' + ', '_')}_{TILE}.onnx"
         if not path.exists():
             torch.manual_seed(0)
             meta = {
@@ -43,8 +48,8 @@ def _models() -> dict[str, str]:
                 "eval": {},
                 "training": {"untrained": True, "purpose": "benchmark"},
             }
-            export_model(build(arch), path, meta)
-        paths[arch] = str(path)
+            export_model(build(arch, **kwargs), path, meta)
+        paths[name] = str(path)
     return paths
 
 
@@ -101,6 +106,18 @@ def run() -> dict:
                     "first run + load ms": None,
                     "speed vs gl": None,
                     "note": f"fast is {p['ms'] / f['ms']:.2f}× faster than paper",
+                }
+            )
+        ff = by.get(("fast + filter", eng), {})
+        if f.get("ms") and ff.get("ms"):
+            rows.append(
+                {
+                    "network": "fast + filter / fast",
+                    "engine": eng,
+                    "ms per 720² tile": None,
+                    "first run + load ms": None,
+                    "speed vs gl": None,
+                    "note": f"fast + filter takes {ff['ms'] / f['ms']:.2f}× fast's time",
                 }
             )
     notes = [
