@@ -168,8 +168,8 @@ def main(argv=None) -> int:
     # since this run starts from scratch
     from pointlift.nn.checkpoint import design_of
 
-    design = script_default("ARCH_KWARGS") or json.dumps(design_of(SHIPPED, "fast"), separators=(",", ":"))
-    design = "" if design == "{}" else design
+    shipped = design_of(SHIPPED, "fast")
+    design = script_default("ARCH_KWARGS") or (json.dumps(shipped, separators=(",", ":")) if shipped else "")
     args = (
         [
             f"{data}.trainval",
