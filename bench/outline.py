@@ -31,25 +31,25 @@ def outline_error(model: Path, density: Path, views: int | None) -> dict[str, fl
     """The term itself on the evaluation views (``pointlift eval``'s choice of ``views``): per input
     density, mean ``outline_loss`` of the model's output / of the raw input. Below 1: less spill
     and fewer holes; above: the model adds error at the outline (e.g. a coloured fringe)."""
-    import numpy as np
     import onnxruntime as ort
-    import torch
 
     from pointlift.data.dataset import PairDataset
     from pointlift.data.manifest import Manifest
     from pointlift.evaluate import choose_units, density_key
+    from pointlift.export import run_onnx
+    from pointlift.model_meta import read_metadata
     from pointlift.nn.losses import outline_loss
     from pointlift.splat.params import SplatParams
 
     pairs = PairDataset(density, None)
     background = tuple(SplatParams.from_dict(Manifest.load(density).splat).background)
     sess = ort.InferenceSession(str(model), providers=["CPUExecutionProvider"])
-    name = sess.get_inputs()[0].name
+    meta = read_metadata(model)
     sums: dict[int, list[float]] = {}  # per input density (points)
     for i in (i for u in choose_units(pairs.views, views) for i in u):
         s = pairs[i]
         x, y, m = s["input"][None], s["target"][None], s["mask"][None]
-        out = torch.from_numpy(np.asarray(sess.run(None, {name: x.numpy()})[0]))[:, :3]
+        out = run_onnx(sess, x, meta)[:, :3]
         acc = sums.setdefault(pairs.views[i].points, [0.0, 0.0])
         acc[0] += float(outline_loss(out, y, x, m, background))
         acc[1] += float(outline_loss(x, y, x, m, background))

@@ -37,18 +37,21 @@ def grid_dependence(model: Path, folder: Path, views: int = 8) -> dict[str, floa
     the model's edit |f(x) - x| on the person. 0 for a translation-equivariant net."""
     import numpy as np
     import onnxruntime as ort
+    import torch
 
     from pointlift.data.dataset import PairDataset
     from pointlift.data.manifest import Manifest
+    from pointlift.export import run_onnx
+    from pointlift.model_meta import read_metadata
     from pointlift.splat.params import SplatParams
 
     pairs = PairDataset(folder, None)
     bg = np.asarray(SplatParams.from_dict(Manifest.load(folder).splat).background, np.float32)[:, None, None]
     sess = ort.InferenceSession(str(model), providers=["CPUExecutionProvider"])
-    name = sess.get_inputs()[0].name
+    meta = read_metadata(model)
 
     def f(x: np.ndarray) -> np.ndarray:
-        return sess.run(None, {name: x[None]})[0][0, :3]
+        return run_onnx(sess, torch.from_numpy(x[None]), meta)[0, :3].numpy()
 
     def moved(img: np.ndarray, k: int, fill: np.ndarray | float) -> np.ndarray:
         out = np.empty_like(img)

@@ -4,6 +4,7 @@ import collections
 
 import numpy as np
 import onnx
+import onnxruntime as ort
 import pytest
 import torch
 
@@ -11,7 +12,16 @@ from pointlift.errors import PointliftError
 from pointlift.export import export_model
 from pointlift.nn import losses, metrics
 from pointlift.model_meta import LAYOUTS, read_metadata, validate_model
-from pointlift.nn.arch import build, count_macs, count_params, depth_to_space, rgb_of, space_to_depth, stride
+from pointlift.nn.arch import (
+    apply_filter,
+    build,
+    count_macs,
+    count_params,
+    depth_to_space,
+    rgb_of,
+    space_to_depth,
+    stride,
+)
 
 # the README lists the same ops (the fast net in the browser engine: one shader pass each)
 ALLOWED_FAST_OPS = {"Conv", "Relu", "Clip", "Add", "Concat", "DepthToSpace", "SpaceToDepth"}
@@ -99,11 +109,17 @@ def test_fast_reconstruction_filter_blurs_only_what_the_splats_cover(tmp_path):
     meta = {"tile": 64, "splat": {}, "input_points": {}, "eval": {}, "training": {}}
     info = export_model(net, tmp_path / "s.onnx", meta)
     graph = onnx.load(str(tmp_path / "s.onnx")).graph
-    ops = collections.Counter(n.op_type for n in graph.node)
-    assert set(ops) <= ALLOWED_FAST_OPS | {"Pad", "Mul", "Div", "Sub"} and info["parity"] < 1e-4
-    pads = [n for n in graph.node if n.op_type == "Pad"]
-    assert [a.s for n in pads for a in n.attribute if a.name == "mode"] == [b"edge"] * 2
-    assert all(i in {t.name for t in graph.initializer} for n in pads for i in n.input[1:] if i)  # folded
+    # the graph ends before the filter and the clip: its metadata names them for the consumer,
+    # and parity is onnxruntime's output through apply_filter against torch
+    assert {n.op_type for n in graph.node} == ALLOWED_FAST_OPS - {"Clip"} and info["parity"] < 1e-4
+    assert info["filter"] == {"sigma": 1.0, "coverage_gain": 50.0}
+    sess = ort.InferenceSession(str(tmp_path / "s.onnx"), providers=["CPUExecutionProvider"])
+    graph_out = sess.run(None, {"input": x.numpy()})[0]
+    with torch.no_grad():
+        want = np.clip(_covered_blur(x[0].numpy(), graph_out[0], 1.0), 0, 1)  # the filter as written out above
+        np.testing.assert_allclose(net(x)[0].numpy(), want, atol=1e-5)
+    raw = torch.from_numpy(graph_out)
+    assert apply_filter(None, x, raw) is raw  # a model without a filter: its graph's output is the image
 
 
 def test_refit_starts_a_narrower_mlp_where_the_wider_one_was():

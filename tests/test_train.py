@@ -17,7 +17,7 @@ from nn_synth import small_train_config, make_dataset
 from pointlift.cli import main as cli
 from pointlift.data.dataset import PairDataset
 from pointlift.errors import PointliftError
-from pointlift.export import load_checkpoint
+from pointlift.export import load_checkpoint, run_onnx
 from pointlift.model_meta import read_metadata
 from pointlift.train import LR_FLOOR, TrainConfig, lr_at, train
 
@@ -223,8 +223,8 @@ def test_init_starts_from_an_onnx_model_or_a_checkpoint(data, tmp_path, capsys):
     assert init_weights(shipped, net, "fast") == f"model.onnx (fast, {tensors} tensors)"  # all of it, nothing else
     x = torch.rand(1, 3, 64, 64)
     sess = ort.InferenceSession(str(shipped), providers=["CPUExecutionProvider"])
-    want = sess.run(None, {sess.get_inputs()[0].name: x.numpy()})[0]
-    np.testing.assert_allclose(net(x).detach().numpy(), want, atol=1e-5)
+    want = run_onnx(sess, x, read_metadata(shipped))  # the graph, then any filter its metadata names
+    np.testing.assert_allclose(net(x).detach().numpy(), want.numpy(), atol=1e-5)
 
     train(_cfg(data, tmp_path / "a", steps=1, lr=1e-12, init=str(shipped)))
     info = json.loads((tmp_path / "a/run.json").read_text())
@@ -265,7 +265,9 @@ def test_a_design_with_the_output_filter_trains_and_is_continued(data, tmp_path)
     --arch-kwargs continues it: the same filter, the same image."""
     import onnxruntime as ort
 
-    from pointlift.nn.arch import gaussian3
+    import onnx
+
+    from pointlift.nn.arch import Smooth, gaussian3
 
     base = ["train", "--steps", "2", "--crop", "32", "--lr", "1e-2", "--no-progress"]
     design = '{"hidden": 58, "smooth": 1.0}'
@@ -283,9 +285,13 @@ def test_a_design_with_the_output_filter_trains_and_is_continued(data, tmp_path)
     assert torch.equal(model.smooth.kernel, gaussian3(1.0))
     x = torch.rand(1, 3, 64, 64)
     sess = ort.InferenceSession(str(tmp_path / "a.onnx"), providers=["CPUExecutionProvider"])
-    want = sess.run(None, {"input": x.numpy()})[0]
+    assert "Div" not in {
+        n.op_type for n in onnx.load(str(tmp_path / "a.onnx")).graph.node
+    }  # the graph ends before the filter
+    assert read_metadata(tmp_path / "a.onnx")["filter"] == {"sigma": 1.0, "coverage_gain": Smooth.K}
+    want = run_onnx(sess, x, read_metadata(tmp_path / "a.onnx"))
     with torch.no_grad():
-        np.testing.assert_allclose(model(x).numpy(), want, atol=1e-4)
+        np.testing.assert_allclose(model(x).numpy(), want.numpy(), atol=1e-4)
 
 
 def test_splat_code_design_trains_from_an_rgb_run(data, tmp_path, capsys):

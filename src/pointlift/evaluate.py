@@ -34,6 +34,7 @@ from .atomic import atomic_path, atomic_write
 from .config_cli import option
 from .data.dataset import PairDataset, has_levels, spread_over_depths
 from .errors import fail
+from .export import export_run, run_onnx
 from .model_meta import validate_model
 from .nn import metrics as M
 from .nn.arch import crop_to_stride, rgb_of
@@ -139,8 +140,6 @@ def resolve_model(model: str | Path, dataset: str | Path) -> tuple[Path, Path | 
     """(onnx path, run dir or None, held-out subjects of the run or None)."""
     model = Path(model)
     if model.is_dir():
-        from .export import export_run
-
         info = json.loads((model / "run.json").read_text()) if (model / "run.json").exists() else {}
         onnx_path = model / "model.onnx"
         export_run(model, onnx_path)
@@ -220,8 +219,6 @@ def evaluate(
         sess = ort.InferenceSession(str(onnx_path), providers=["CPUExecutionProvider"])
     except Exception as exc:
         raise fail(onnx_path, f"onnxruntime cannot load it ({str(exc).splitlines()[0]})") from None
-    in_name = meta.get("input_name") or sess.get_inputs()[0].name
-    out_name = meta.get("output_name") or sess.get_outputs()[0].name
     s = int(meta.get("stride", 1))
     names = list(metric_names or M.default_metrics())
     fns = {n: M.get(n) for n in names}
@@ -252,7 +249,7 @@ def evaluate(
                 x = rgb_of(x_in)  # the raw input image, scored as the baseline
                 y = crop_to_stride(sample["target"], s)[None]
                 m = crop_to_stride(sample["mask"], s)
-                out_img = rgb_of(torch.from_numpy(sess.run([out_name], {in_name: x_in.numpy()})[0]))
+                out_img = rgb_of(run_onnx(sess, x_in, meta))
                 for n, fn in fns.items():
                     scores["baseline"][n].append(cache.get(sample["id"], n, partial(_score, fn, x, y)))
                     scores["model"][n].append(float(fn(out_img, y)[0]))

@@ -27,7 +27,7 @@ import torch
 from .atomic import atomic_path
 from .errors import PointliftError, fail
 from .model_meta import read_metadata, write_metadata
-from .nn.arch import build, in_channels
+from .nn.arch import apply_filter, build, filter_spec, in_channels
 from .nn.checkpoint import load_checkpoint_dict
 from .nn.losses import EXTRA_TERMS
 from .splat.params import SplatParams
@@ -137,8 +137,17 @@ def fold_constants(proto: onnx.ModelProto) -> None:
     graph.initializer.extend(kept)
 
 
+def run_onnx(sess: Any, x: torch.Tensor, meta: dict[str, Any]) -> torch.Tensor:
+    """What a model file makes of ``x`` (N, C, H, W), as the viewer shows it: its graph in the
+    onnxruntime session ``sess``, then the reconstruction filter and clip its metadata (``meta``:
+    read_metadata) asks for (nn.arch.apply_filter)."""
+    names = (meta.get("input_name") or sess.get_inputs()[0].name, meta.get("output_name") or sess.get_outputs()[0].name)
+    y = torch.from_numpy(np.asarray(sess.run([names[1]], {names[0]: x.numpy()})[0]))
+    return apply_filter(meta.get("filter"), x, y)
+
+
 def parity(model: torch.nn.Module, onnx_path: str | os.PathLike[str], sizes: Sequence[tuple[int, int]]) -> float:
-    """Max abs difference between onnxruntime and torch over random inputs at ``sizes``."""
+    """Max abs difference between onnxruntime (with the filter of the metadata applied) and torch over random inputs at ``sizes``."""
     import onnxruntime as ort
 
     sess = ort.InferenceSession(str(onnx_path), providers=["CPUExecutionProvider"])
@@ -149,7 +158,7 @@ def parity(model: torch.nn.Module, onnx_path: str | os.PathLike[str], sizes: Seq
         x = torch.rand(1, in_channels(model), h, w, generator=gen)
         with torch.no_grad():
             ref = model(x).numpy()
-        out = sess.run([OUTPUT_NAME], {INPUT_NAME: x.numpy()})[0]
+            out = run_onnx(sess, x, {"filter": filter_spec(model)}).numpy()
         if out.shape != ref.shape:
             raise PointliftError(f"{onnx_path}: output shape {out.shape} != torch {ref.shape}")
         worst = max(worst, float(np.abs(out - ref).max()))
@@ -185,6 +194,8 @@ def export_model(
         "input_channels": in_channels(model),
         **meta,
     }
+    if filter_spec(model):
+        full["filter"] = filter_spec(model)
     write_metadata(proto, full)
     with atomic_path(out) as tmp:
         onnx.save(proto, str(tmp))

@@ -31,6 +31,8 @@ KEYS = {
     "pointlift.splat": "JSON SplatParams the training inputs were rendered with",
     "pointlift.input_points": "JSON {'fraction': f}, {'points': n} or {'range': [lo, hi]}: input density of the training data",
     "pointlift.eval": "JSON evaluation figures (Table 3, per depth) on held-out people",
+    "pointlift.filter": "JSON {'sigma': px, 'coverage_gain': k}, only where the graph leaves its output unfiltered and unclipped: "
+    "the consumer applies the reconstruction filter over the pixels the input covers, then clips to [0, 1] (nn.arch.apply_filter)",
     "pointlift.training": "JSON: dataset, steps, loss and the weights of the terms beside it, the share of recoloured crops, wall time, hardware, arch_kwargs (the design)",
 }
 LAYOUTS = {3: "NCHW float32 RGB [0,1]", 4: "NCHW float32 RGBA [0,1], A = splat code"}
@@ -38,7 +40,7 @@ LAYOUTS = {3: "NCHW float32 RGB [0,1]", 4: "NCHW float32 RGBA [0,1], A = splat c
 1 at the point, falling to SplatParams' CODE_EDGE at the splat's edge, 0 where no splat is);
 the output's first three channels are the image (RGB [0,1]), any others are ignored. A model
 without ``input_channels`` (older files) takes RGB."""
-JSON_KEYS = {"pointlift.splat", "pointlift.input_points", "pointlift.eval", "pointlift.training"}
+JSON_KEYS = {"pointlift.splat", "pointlift.input_points", "pointlift.eval", "pointlift.training", "pointlift.filter"}
 
 
 def write_metadata(model: onnx.ModelProto, meta: dict) -> None:
@@ -125,6 +127,11 @@ def validate_model(path: str | os.PathLike) -> dict:
         raise fail(path, f"bad pointlift metadata (stride {meta['stride']})")
     if meta["input_channels"] not in LAYOUTS:
         raise fail(path, f"bad pointlift metadata (input_channels {meta['input_channels']}: not 3 or 4)")
+    if "filter" in meta and not _good_filter(meta["filter"]):
+        raise fail(
+            path,
+            f"bad pointlift metadata (filter {json.dumps(meta['filter'])}: sigma and coverage_gain must be positive numbers)",
+        )
     foreign = sorted({f"{n.domain}.{n.op_type}" for n in model.graph.node if n.domain not in SUPPORTED_DOMAINS})
     if foreign:
         raise fail(path, f"uses operators the viewer cannot run: {', '.join(foreign[:5])}")
@@ -132,3 +139,11 @@ def validate_model(path: str | os.PathLike) -> dict:
     if meta["input_name"] not in names or meta["output_name"] not in {o.name for o in model.graph.output}:
         raise fail(path, "metadata names an input or output the graph does not have")
     return meta
+
+
+def _good_filter(spec: object) -> bool:
+    """A ``filter`` the viewer and nn.arch.apply_filter can apply: positive, finite sigma and coverage gain."""
+    if not isinstance(spec, dict) or set(spec) != {"sigma", "coverage_gain"}:
+        return False
+    values = list(spec.values())
+    return all(isinstance(v, (int, float)) and not isinstance(v, bool) and 0 < v < 1e6 for v in values)

@@ -30,10 +30,13 @@ are multiples of ``STRIDES[arch]``:
   shared layers and the net starts as that one (``bench/context.py``).
   Optional reconstruction filter (``smooth=SIGMA``; with ``hidden=58`` within 0.80 GMAC):
   a fixed 3x3 Gaussian before the clip over the pixels the splats cover (``Smooth``: a
-  normalised convolution, so no white background bleeds into the outline), exported as a 1x1
-  and two edge-padded 3x3 convs, Concat, Mul, Div and Sub. The splat image's texture edges
-  jump from pixel to pixel as a person moves; the filter steadies them (``bench/smooth.py``).
-  Not trained and not loaded from a file: the design's sigma is the filter.
+  normalised convolution, so no white background bleeds into the outline). The splat image's
+  texture edges jump from pixel to pixel as a person moves; the filter steadies them
+  (``bench/smooth.py``). Not trained and not loaded from a file: the design's sigma is the
+  filter. It is not part of the exported graph: the graph ends before the filter and the clip,
+  the model metadata's ``filter`` (``Smooth.spec``) names it, and every consumer applies it
+  (``apply_filter``; in the viewer one fused pass in the composite, where it costs next to
+  nothing, while onnxruntime on a CPU spent 34 ms on its full-resolution ops: bench/nn_latency).
 
 Input channels (``in_ch``, the model metadata's ``input_channels``): 3 is RGB; 4 adds the
 splat code the splat pass writes into alpha (``SplatParams.CODE_EDGE``: 1 at the point,
@@ -268,14 +271,23 @@ class Smooth(nn.Module):
     cover_b: torch.Tensor
     kernel: torch.Tensor
 
-    def __init__(self, channels: int, sigma: float):
+    def __init__(self, channels: int, sigma: float, gain: float = K):
         super().__init__()
-        self.sigma, self.channels = sigma, channels
+        self.sigma, self.channels, self.gain = sigma, channels, gain
         cover = torch.zeros(1, channels, 1, 1)
-        cover[:, :3] = -self.K  # the RGB channels decide (a fourth, the splat code, passes through)
+        cover[:, :3] = -gain  # the RGB channels decide (a fourth, the splat code, passes through)
         self.register_buffer("cover_w", cover, persistent=False)
-        self.register_buffer("cover_b", torch.tensor([3 * self.K]), persistent=False)
+        self.register_buffer("cover_b", torch.tensor([3 * gain]), persistent=False)
         self.register_buffer("kernel", gaussian3(sigma), persistent=False)
+
+    def spec(self) -> dict[str, float]:
+        """The filter as the model metadata's ``filter`` states it (model_meta.KEYS)."""
+        return {"sigma": self.sigma, "coverage_gain": self.gain}
+
+    @classmethod
+    def of_spec(cls, spec: dict[str, Any], channels: int) -> Smooth:
+        """The filter a model metadata's ``filter`` names (validated by model_meta.validate_model)."""
+        return cls(channels, float(spec["sigma"]), float(spec.get("coverage_gain", cls.K)))
 
     def forward(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
         """``y`` (the net's image) filtered over the pixels that ``x`` (its input) covers."""
@@ -353,9 +365,13 @@ class FastNet(nn.Module):
         h = F.relu(self.mix(torch.cat([h, x4], dim=1)))
         # the residual is added in the space-to-depth layout: depth-to-space(x4) == x
         y = self.shuffle4(x4 + self.out(h))
+        if not hasattr(self, "smooth"):
+            return clamp01(y)
+        if torch.onnx.is_in_onnx_export():
+            return y  # the filter and the clip are the consumer's (the metadata's "filter": apply_filter)
         # the filter before the clip: the net can outweigh it where a loss asks for a sharp edge (past [0, 1]
         # beside a white background, say), so it costs sharpness only where steadiness is worth more
-        return clamp01(self.smooth(x, y) if hasattr(self, "smooth") else y)
+        return clamp01(self.smooth(x, y))
 
     def adopt(self, state: dict[str, torch.Tensor]) -> tuple[dict[str, torch.Tensor], int]:
         """``state`` of a fast net with fewer input channels or another MLP width, fitted to
@@ -408,6 +424,23 @@ def gaussian3(sigma: float) -> torch.Tensor:
     g = torch.exp(-torch.tensor([1.0, 0.0, 1.0]) / (2 * sigma**2))
     k = g[:, None] * g[None, :]
     return (k / k.sum())[None, None]
+
+
+def filter_spec(model: nn.Module) -> dict[str, float] | None:
+    """The model metadata's ``filter`` of a network: its reconstruction filter, which its exported
+    graph leaves to the consumer; None when it has none."""
+    smooth = getattr(model, "smooth", None)
+    return smooth.spec() if isinstance(smooth, Smooth) else None
+
+
+def apply_filter(spec: dict[str, Any] | None, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """What a consumer does with an exported graph's output ``y`` for its input ``x``: the
+    reconstruction filter the metadata's ``filter`` names, then the clip to [0, 1] (the
+    viewer's composite pass does the same in GLSL: web/src/nn/pipeline.ts). Without a
+    filter the graph has clipped already and ``y`` is returned as it is."""
+    if not spec:
+        return y
+    return torch.clamp(Smooth.of_spec(spec, x.shape[1])(x, y), 0.0, 1.0)
 
 
 def in_channels(model: nn.Module) -> int:

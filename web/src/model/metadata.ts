@@ -24,7 +24,13 @@ export const LAYOUTS: Readonly<Record<InputChannels, string>> = {
 /** The input channel counts the viewer feeds. */
 export type InputChannels = 3 | 4;
 /** Keys whose values are JSON (JSON_KEYS in model_meta.py). */
-export const JSON_KEYS = new Set(['pointlift.splat', 'pointlift.input_points', 'pointlift.eval', 'pointlift.training']);
+export const JSON_KEYS = new Set([
+  'pointlift.splat',
+  'pointlift.input_points',
+  'pointlift.eval',
+  'pointlift.training',
+  'pointlift.filter',
+]);
 /** Keys whose values are ints (read_metadata's int keys). */
 export const INT_KEYS = new Set(['pointlift.stride', 'pointlift.tile', 'pointlift.input_channels']);
 
@@ -43,7 +49,20 @@ export interface ModelMetadata {
   input_points?: Record<string, unknown>;
   eval?: unknown;
   training?: unknown;
+  /** the reconstruction filter the graph leaves to the viewer (outputFilterOf) */
+  filter?: unknown;
   [key: string]: unknown;
+}
+
+/**
+ * A model's reconstruction filter (metadata `filter`, model_meta.KEYS; nn.arch.Smooth): a 3×3
+ * Gaussian of `sigma` px over the pixels the input covers, coverage = clamp(coverage_gain ·
+ * (3 − r − g − b), 0, 1), then the clip. The graph's output is neither filtered nor clipped; the
+ * composite pass applies both (pipeline.ts).
+ */
+export interface OutputFilter {
+  sigma: number;
+  coverage_gain: number;
 }
 
 /**
@@ -104,4 +123,17 @@ export function trainedPoints(inputPoints: Record<string, unknown> | undefined):
   const range = inputPoints?.range;
   if (Array.isArray(range) && range.length === 2) return Math.round(Math.sqrt(Number(range[0]) * Number(range[1])));
   return Number(inputPoints?.points);
+}
+
+/** The model's reconstruction filter, or null when it has none; OnnxError on one the viewer cannot apply. */
+export function outputFilterOf(meta: { filter?: unknown }): OutputFilter | null {
+  const f = meta.filter;
+  if (f === undefined || f === null) return null;
+  const ok = (v: unknown) => typeof v === 'number' && v > 0 && v < 1e6;
+  const spec = f as Record<string, unknown>;
+  if (typeof f !== 'object' || Object.keys(spec).length !== 2 || !ok(spec.sigma) || !ok(spec.coverage_gain))
+    throw new OnnxError(
+      `model metadata pointlift.filter is ${JSON.stringify(f)}: it needs a positive sigma and coverage_gain`,
+    );
+  return { sigma: spec.sigma as number, coverage_gain: spec.coverage_gain as number };
 }

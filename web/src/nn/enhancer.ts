@@ -13,7 +13,7 @@
  * wait in Chromium).
  */
 import type { WebGLRenderer } from 'three';
-import { type InputChannels, inputChannelsOf } from '../model/metadata';
+import { type InputChannels, type OutputFilter, inputChannelsOf, outputFilterOf } from '../model/metadata';
 import type { EnhanceFrame, Enhancer } from '../viewer/Enhancer';
 import { type EngineProbe, chooseEngine, probeSummary } from './auto';
 import { GlEngine, syncGpu } from './gl/engine';
@@ -47,6 +47,8 @@ interface ModelInfo {
   /** 3: the splat image's RGB; 4: RGB and its alpha, the splat code (default 3) */
   input_channels?: number;
   layout?: string;
+  /** the reconstruction filter the composite applies (model/metadata.ts outputFilterOf) */
+  filter?: unknown;
 }
 
 /** A pending or finished asynchronous (ort) result of one crop. */
@@ -56,6 +58,9 @@ interface AsyncSlot {
   /** finished output waiting for upload, then the uploaded tensor */
   pending: { data: Float32Array; c: number; h: number; w: number } | null;
   result: GlTensor | null;
+  /** with a reconstruction filter: the crops of the pending and of the shown result (their coverage) */
+  pendingInput: GlTensor | null;
+  resultInput: GlTensor | null;
   ms: number;
 }
 
@@ -88,11 +93,12 @@ export class NnEnhancer implements Enhancer {
     private opts: EnhancerOptions,
     /** channels of the crop tensor the network takes: 3 (RGB) or 4 (RGB + splat code) */
     readonly inputChannels: InputChannels,
+    filter: OutputFilter | null,
   ) {
     this.size = size;
     this.crop = opts.crop ?? 'centre';
     this.name = `${opts.name ?? 'model'} (${engineKind})`;
-    this.passes = new CropPasses(gl);
+    this.passes = new CropPasses(gl, filter);
     this.timer = new GpuTimer(gl);
   }
 
@@ -105,6 +111,7 @@ export class NnEnhancer implements Enhancer {
   ): Promise<NnEnhancer> {
     const u8 = bytes instanceof Uint8Array ? bytes : new Uint8Array(bytes);
     const channels = inputChannelsOf(meta); // throws on a count the viewer cannot feed
+    const filter = outputFilterOf(meta); // and on a filter it cannot apply
     const model = decodeModel(u8);
     const input = model.graph.inputs.find((i) => !model.graph.initializers.has(i.name));
     const dims = input?.shape ?? [];
@@ -135,7 +142,7 @@ export class NnEnhancer implements Enhancer {
       const backend = engine === 'ort' ? 'auto' : engine === 'ort-webgpu' ? 'webgpu' : 'wasm';
       ort = await OrtEngine.create(u8, { backend, warmup: [tile, tile], inputChannels: channels });
     }
-    const enhancer = new NnEnhancer(gl, ort ? ort.kind : 'gl', glEngine, ort, size, opts, channels);
+    const enhancer = new NnEnhancer(gl, ort ? ort.kind : 'gl', glEngine, ort, size, opts, channels, filter);
     enhancer.engineProbe = probe;
     return enhancer;
   }
@@ -179,7 +186,7 @@ export class NnEnhancer implements Enhancer {
           this.passes.cropInto(src, rect, vp, bg, input);
           this.keepCrop(input, rect);
           const out = this.glEngine.run(input);
-          this.passes.compositeInto(outFbo, out, rect, vp);
+          this.passes.compositeInto(outFbo, out, rect, vp, input);
           this.glEngine.pool.release(input);
           shown = true;
         });
@@ -211,11 +218,11 @@ export class NnEnhancer implements Enhancer {
     const e = this.glEngine;
     let slot = this.slots.get(key);
     if (slot && (slot.rect.w !== rect.w || slot.rect.h !== rect.h) && !slot.busy) {
-      if (slot.result) e.pool.release(slot.result);
+      for (const t of [slot.result, slot.resultInput, slot.pendingInput]) if (t) e.pool.release(t);
       slot = undefined;
     }
     if (!slot) {
-      slot = { rect, busy: false, pending: null, result: null, ms: 0 };
+      slot = { rect, busy: false, pending: null, result: null, pendingInput: null, resultInput: null, ms: 0 };
       this.slots.set(key, slot);
     }
     if (!slot.busy) {
@@ -223,7 +230,8 @@ export class NnEnhancer implements Enhancer {
       this.passes.cropInto(src, rect, vp, bg, input);
       const data = e.read(input); // the cost of leaving WebGL
       this.keepCrop(input, rect, data);
-      e.pool.release(input);
+      const kept = this.passes.filter ? input : null; // its coverage filters the result
+      if (!kept) e.pool.release(input);
       slot.busy = true;
       const s = slot,
         t0 = performance.now();
@@ -231,10 +239,12 @@ export class NnEnhancer implements Enhancer {
         .then((y) => {
           // uploaded by the next process() call, inside the frame (the renderer's GL state is reset there)
           s.pending = y;
+          s.pendingInput = kept;
           s.ms = performance.now() - t0;
         })
         .catch((err: Error) => {
           this.lastError = err.message;
+          if (kept) e.pool.release(kept);
           console.error('ort enhancement failed', err);
         })
         .finally(() => {
@@ -246,10 +256,13 @@ export class NnEnhancer implements Enhancer {
       const y = slot.pending;
       slot.pending = null;
       if (slot.result) e.pool.release(slot.result);
+      if (slot.resultInput) e.pool.release(slot.resultInput);
       slot.result = e.upload(y.data, y.c, y.h, y.w);
+      slot.resultInput = slot.pendingInput;
+      slot.pendingInput = null;
     }
     if (!slot.result) return false;
-    this.passes.compositeInto(outFbo, slot.result, slot.rect, vp);
+    this.passes.compositeInto(outFbo, slot.result, slot.rect, vp, slot.resultInput ?? undefined);
     return true;
   }
 

@@ -4,8 +4,11 @@
  * float tensor, rows flipped to image order, outside the eye's viewport filled
  * with the background: RGB for a 3-channel model, RGB + the splat code the splat
  * pass wrote into alpha for a 4-channel one, code 0 outside) and composite
- * (the output's first three channels → the output target, inside the crop ∩ viewport).
+ * (the output's first three channels → the output target, inside the crop ∩ viewport;
+ * for a model with a reconstruction filter, filtered over the pixels its input covers
+ * first, as nn.arch.apply_filter does: the graph leaves that to the viewer).
  */
+import type { OutputFilter } from '../model/metadata';
 import { VERTEX } from './gl/shaders';
 import type { GlTensor } from './gl/tensor';
 
@@ -189,6 +192,52 @@ void main() {
   o = vec4(clamp(texelFetch(u_net, t, 0).rgb, 0.0, 1.0), 1.0);
 }`;
 
+/**
+ * The composite of a model with a reconstruction filter (metadata `filter`; nn.arch.Smooth, the one
+ * definition): each pixel the input covers becomes the 3x3-Gaussian-weighted mean of the covered
+ * pixels around it, taps clamped to the crop (torch's replicate padding), then the clip. Coverage is
+ * the input's distance from the white background, clamp(gain · (3 − r − g − b), 0, 1).
+ */
+const COMPOSITE_FILTER_FS = `#version 300 es
+precision highp float;
+precision highp int;
+uniform highp sampler2D u_net;
+uniform highp sampler2D u_in;   // the crop the network was fed
+uniform ivec4 u_rect;
+uniform vec3 u_taps;            // the normalised kernel's centre, edge and corner weights
+uniform float u_gain;
+layout(location = 0) out vec4 o;
+float cover(ivec2 q) {
+  vec3 v = texelFetch(u_in, q, 0).rgb;
+  return clamp(u_gain * (3.0 - v.r - v.g - v.b), 0.0, 1.0);
+}
+void main() {
+  ivec2 p = ivec2(gl_FragCoord.xy);
+  ivec2 t = ivec2(p.x - u_rect.x, u_rect.y + u_rect.w - 1 - p.y);
+  ivec2 last = u_rect.zw - 1;
+  vec3 sum = vec3(0.0);
+  float weight = 0.0;
+  for (int dy = -1; dy <= 1; dy++) {
+    for (int dx = -1; dx <= 1; dx++) {
+      ivec2 q = clamp(t + ivec2(dx, dy), ivec2(0), last);
+      float k = dx == 0 && dy == 0 ? u_taps.x : dx == 0 || dy == 0 ? u_taps.y : u_taps.z;
+      float kc = k * cover(q);
+      sum += kc * texelFetch(u_net, q, 0).rgb;
+      weight += kc;
+    }
+  }
+  vec3 y = texelFetch(u_net, t, 0).rgb;
+  // the 1e-4 of nn.arch.Smooth: it only keeps 0 / 0 away where nothing around is covered
+  o = vec4(clamp(y + cover(t) * (sum / (weight + 1e-4) - y), 0.0, 1.0), 1.0);
+}`;
+
+/** nn.arch.gaussian3(sigma)'s weights: [centre, edge, corner] of the 3x3 kernel normalised to sum 1. */
+export function gaussianTaps(sigma: number): [number, number, number] {
+  const g = Math.exp(-1 / (2 * sigma * sigma));
+  const total = (1 + 2 * g) ** 2;
+  return [1 / total, g / total, (g * g) / total];
+}
+
 const COPY_FS = `#version 300 es
 precision highp float;
 uniform highp sampler2D u_src;
@@ -207,10 +256,16 @@ export class CropPasses {
   private composite: Prog;
   private copyP: Prog;
 
-  constructor(private gl: WebGL2RenderingContext) {
+  /** `filter`: the model's reconstruction filter (model/metadata.ts outputFilterOf), applied by every composite */
+  constructor(
+    private gl: WebGL2RenderingContext,
+    readonly filter: OutputFilter | null = null,
+  ) {
     this.vao = gl.createVertexArray()!;
     this.crop = this.link(CROP_FS, ['u_src', 'u_rect', 'u_view', 'u_background', 'u_code']);
-    this.composite = this.link(COMPOSITE_FS, ['u_net', 'u_rect']);
+    this.composite = filter
+      ? this.link(COMPOSITE_FILTER_FS, ['u_net', 'u_in', 'u_rect', 'u_taps', 'u_gain'])
+      : this.link(COMPOSITE_FS, ['u_net', 'u_rect']);
     this.copyP = this.link(COPY_FS, ['u_src']);
   }
 
@@ -271,8 +326,11 @@ export class CropPasses {
     this.end();
   }
 
-  /** The network output `net` (3+ channels: the image is the first three, of the first group) into `fbo` over `rect` ∩ `view`. */
-  compositeInto(fbo: WebGLFramebuffer | null, net: GlTensor, rect: Rect, view: Rect): void {
+  /**
+   * The network output `net` (3+ channels: the image is the first three, of the first group) into `fbo`
+   * over `rect` ∩ `view`; with a filter, `input` is the crop `net` was computed from (its coverage).
+   */
+  compositeInto(fbo: WebGLFramebuffer | null, net: GlTensor, rect: Rect, view: Rect, input?: GlTensor): void {
     const clip = intersect(rect, view);
     if (!clip) return;
     const gl = this.gl,
@@ -281,6 +339,15 @@ export class CropPasses {
     gl.bindTexture(gl.TEXTURE_2D, net.tex);
     gl.uniform1i(p.loc.u_net, 0);
     gl.uniform4i(p.loc.u_rect, rect.x, rect.y, rect.w, rect.h);
+    if (this.filter) {
+      if (!input) throw new Error('a model with a reconstruction filter composites with the crop it was fed');
+      gl.activeTexture(gl.TEXTURE1);
+      gl.bindTexture(gl.TEXTURE_2D, input.tex);
+      gl.uniform1i(p.loc.u_in, 1);
+      gl.uniform3f(p.loc.u_taps, ...gaussianTaps(this.filter.sigma));
+      gl.uniform1f(p.loc.u_gain, this.filter.coverage_gain);
+      gl.activeTexture(gl.TEXTURE0);
+    }
     this.end();
   }
 

@@ -61,7 +61,7 @@ const CASES = [
   'ops_resize_opset9',
   'ops_shuffle',
   'fast_code', // 4 channels in (RGB + splat code) and out
-  'fast_smooth', // the output filter at full resolution: coverage, edge-padded 3x3 convs, Concat, Mul, Div, Sub
+  'fast_smooth', // a reconstruction filter (metadata): the engine's output through the viewer's composite pass
 ];
 
 describe('gl engine matches onnxruntime', () => {

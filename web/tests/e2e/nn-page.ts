@@ -1,13 +1,17 @@
 /**
  * Test-only page for the inference engines: loads an ONNX model and an input
  * image (float32 NCHW) from URLs, runs one engine and compares with the
- * reference output computed by Python onnxruntime. Used by nn-engines.e2e.test.ts
+ * reference output computed by Python onnxruntime (for a model with a reconstruction filter, the
+ * viewer's composite of the engine's output, read back: the reference is then nn.arch.apply_filter
+ * of onnxruntime's). Used by nn-engines.e2e.test.ts
  * and bench/web_nn.py through `window.nnTest`.
  */
-import { inputChannelsOf, readMetadata } from '../../src/model/metadata';
+import { type OutputFilter, inputChannelsOf, outputFilterOf, readMetadata } from '../../src/model/metadata';
 import { GlEngine } from '../../src/nn/gl/engine';
+import type { GlTensor } from '../../src/nn/gl/tensor';
 import { decodeModel } from '../../src/nn/onnx';
 import { OrtEngine } from '../../src/nn/ort/engine';
+import { CropPasses } from '../../src/nn/pipeline';
 
 export type EngineName = 'gl' | 'gl16' | 'gl-ubo' | 'ort-wasm' | 'ort-webgpu';
 
@@ -34,6 +38,25 @@ function context(): WebGL2RenderingContext {
   return gl;
 }
 
+/**
+ * What the viewer shows of the network output `y` for the input `x` (textures of an engine's pool)
+ * when the model has a reconstruction filter: the composite pass into a 3-channel tensor, read back
+ * in image row order (the composite writes GL rows, bottom-up).
+ */
+function composited(e: GlEngine, passes: CropPasses, x: GlTensor, y: GlTensor): Float32Array {
+  const { h, w } = x;
+  const out = e.pool.acquire(3, h, w, e.maxSize);
+  const rect = { x: 0, y: 0, w, h };
+  passes.compositeInto(out.fbo, y, rect, rect, x);
+  const flipped = e.read(out); // readPixels waits for the GPU
+  e.pool.release(out);
+  const img = new Float32Array(flipped.length);
+  for (let ch = 0; ch < 3; ch++)
+    for (let r = 0; r < h; r++)
+      img.set(flipped.subarray((ch * h + h - 1 - r) * w, (ch * h + h - r) * w), (ch * h + r) * w);
+  return img;
+}
+
 async function makeRunner(
   engine: EngineName,
   model: Uint8Array,
@@ -41,10 +64,11 @@ async function makeRunner(
   h: number,
   w: number,
   profile = false,
+  filter: OutputFilter | null = null,
 ): Promise<Runner> {
+  const passes = filter ? new CropPasses(context(), filter) : null;
   if (engine.startsWith('gl')) {
-    const gl = context();
-    const e = new GlEngine(gl, decodeModel(model), {
+    const e = new GlEngine(context(), decodeModel(model), {
       precision: engine === 'gl16' ? 'float16' : 'float32',
       weights: engine === 'gl-ubo' ? 'uniform' : 'texture',
       profile,
@@ -56,11 +80,14 @@ async function makeRunner(
       async run(x) {
         const t = e.upload(x, c, h, w);
         const y = e.run(t);
-        const out = e.read(y); // readPixels waits for the GPU
+        const out = passes ? composited(e, passes, t, y) : e.read(y); // readPixels waits for the GPU
         e.pool.release(t);
         return out;
       },
-      dispose: () => e.dispose(),
+      dispose: () => {
+        passes?.dispose();
+        e.dispose();
+      },
       profile: () => e.lastProfile,
     };
   }
@@ -69,7 +96,27 @@ async function makeRunner(
     warmup: null,
     inputChannels: c,
   });
-  return { kind: e.kind, run: async (x) => (await e.run(x, h, w)).data, dispose: () => e.dispose() };
+  // with a filter, the viewer uploads the result and composites it with the crop, a texture already
+  // (uploaded here once per input, untimed)
+  const textures = passes ? new GlEngine(context(), decodeModel(model), { inputChannels: c }) : null;
+  let crop: { x: Float32Array; t: GlTensor } | null = null;
+  return {
+    kind: e.kind,
+    async run(x) {
+      const y = await e.run(x, h, w);
+      if (!passes || !textures) return y.data;
+      if (crop?.x !== x) crop = { x, t: textures.upload(x, c, h, w) };
+      const ty = textures.upload(y.data, y.c, h, w);
+      const out = composited(textures, passes, crop.t, ty);
+      textures.pool.release(ty);
+      return out;
+    },
+    dispose: () => {
+      passes?.dispose();
+      textures?.dispose();
+      e.dispose();
+    },
+  };
 }
 
 /**
@@ -87,11 +134,12 @@ async function runCase(
   profile = false,
 ): Promise<Record<string, unknown>> {
   const model = await fetchBytes(modelUrl);
-  const [, c] = inputUrl ? shape : [1, inputChannelsOf(readMetadata(model))];
+  const meta = readMetadata(model);
+  const [, c] = inputUrl ? shape : [1, inputChannelsOf(meta)];
   const [, , h, w] = shape;
   const x = inputUrl ? f32(await fetchBytes(inputUrl)) : new Float32Array(c * h * w).fill(0.5);
   const t0 = performance.now();
-  const runner = await makeRunner(engine, model, c, h, w, profile);
+  const runner = await makeRunner(engine, model, c, h, w, profile, outputFilterOf(meta));
   let y = await runner.run(x); // first run: compiles shaders / kernels
   const loadMs = performance.now() - t0;
   const times: number[] = [];
