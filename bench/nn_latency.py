@@ -13,7 +13,7 @@ import numpy as np
 import torch
 
 from pointlift.export import export_model
-from pointlift.nn.arch import build, count_macs, count_params, in_channels, rgb_of
+from pointlift.nn.arch import FILTER_DESIGN, build, count_macs, count_params, in_channels, rgb_of
 from pointlift.nn.losses import Loss
 
 SIZE = 720
@@ -35,13 +35,14 @@ def run() -> dict:
     reps = 3 if QUICK else 20
     # "fast (1/8 + 1/16)": the fast net with its coarse context branch (bench/context.py);
     # "fast + code": with the splat code as a fourth input channel (bench/code.py); "fast + filter": with
-    # the reconstruction filter (bench/smooth.py)
+    # the reconstruction filter (bench/smooth.py), which its graph leaves to the viewer's composite pass:
+    # onnxruntime runs its network, torch the filter too (bench/web_nn.py times the composite)
     designs = {
         "paper": ("paper", {}),
         "fast": ("fast", {}),
         "fast (1/8 + 1/16)": ("fast", {"blocks": 1, "coarse": 3}),
         "fast + code": ("fast", {"in_ch": 4, "hidden": 44}),
-        "fast + filter": ("fast", {"hidden": 58, "smooth": 1.0}),
+        "fast + filter": ("fast", FILTER_DESIGN),
     }
     archs = tuple(designs)
     torch.manual_seed(0)
@@ -108,6 +109,8 @@ def run() -> dict:
             f"median of {reps} interleaved single-image runs, NCHW float32, onnxruntime {ort.__version__} "
             f"CPUExecutionProvider (default threads) and torch {torch.__version__} eager, on {os.cpu_count()} CPUs",
             "training steps/s: Adam step with the stlpips_alex+l1 loss on a batch of 4 random 128² crops",
+            "fast + filter: onnxruntime runs its graph, which ends before the filter (the model metadata's "
+            "'filter'; the viewer's composite pass applies it: bench/web_nn.py); torch runs the filter too",
         ],
     }
 

@@ -16,15 +16,17 @@ import subprocess
 import sys
 from pathlib import Path
 
+from pointlift.nn.arch import FILTER_DESIGN
+
 REPO = Path(__file__).resolve().parents[1]
 WEB = REPO / "web"
 OUT = REPO / ".cache" / "bench-web-nn"  # inside the repo: the dev server serves only files under it
 TILE = 720
 
 
-# "fast + filter": the fast net with its reconstruction filter (bench/smooth.py), whose full-resolution
-# passes are what a browser engine pays for it
-DESIGNS = {"fast": ("fast", {}), "paper": ("paper", {}), "fast + filter": ("fast", {"hidden": 58, "smooth": 1.0})}
+# "fast + filter": the fast net with its reconstruction filter (bench/smooth.py): its network in the engine,
+# then the filter in the viewer's composite pass (tests/e2e/nn-page.ts runs it as the viewer does)
+DESIGNS = {"fast": ("fast", {}), "paper": ("paper", {}), "fast + filter": ("fast", FILTER_DESIGN)}
 
 
 def _models() -> dict[str, str]:

@@ -13,6 +13,7 @@ from pointlift.export import export_model
 from pointlift.nn import losses, metrics
 from pointlift.model_meta import LAYOUTS, read_metadata, validate_model
 from pointlift.nn.arch import (
+    FILTER_DESIGN,
     apply_filter,
     build,
     count_macs,
@@ -25,7 +26,6 @@ from pointlift.nn.arch import (
 
 # the README lists the same ops (the fast net in the browser engine: one shader pass each)
 ALLOWED_FAST_OPS = {"Conv", "Relu", "Clip", "Add", "Concat", "DepthToSpace", "SpaceToDepth"}
-SMOOTH_DESIGN = {"hidden": 58, "smooth": 1.0}  # the reconstruction filter within the 720² budget
 
 
 @pytest.mark.parametrize("arch", ["paper", "fast"])
@@ -87,7 +87,7 @@ def test_fast_reconstruction_filter_blurs_only_what_the_splats_cover(tmp_path):
     rim stay exact (no white bleeds in, where a plain blur mixed it); never trained; within the
     720² budget with hidden 58; exported to ops the browser engine runs, onnxruntime as torch."""
     torch.manual_seed(0)
-    net = build("fast", **SMOOTH_DESIGN).eval()
+    net = build("fast", **FILTER_DESIGN).eval()
     x = torch.ones(1, 3, 40, 48)
     x[:, :, 8:30, 10:40] = torch.rand(1, 3, 22, 30) * 0.9  # a person on the white background
     with torch.no_grad():

@@ -61,6 +61,8 @@ import torch.nn.functional as F
 from torch import nn
 
 ARCHS = ("paper", "fast")
+FILTER_DESIGN = {"hidden": 58, "smooth": 1.0}
+"""``fast`` with the reconstruction filter (sigma 1 px) and its MLP narrowed to stay within 0.80 GMAC at 720²."""
 STRIDES = {"paper": 4, "fast": 8}
 """Input sides must be multiples of these (of twice the fast one with the coarse branch: ``stride``)."""
 

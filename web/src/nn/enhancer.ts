@@ -147,6 +147,11 @@ export class NnEnhancer implements Enhancer {
     return enhancer;
   }
 
+  /** The model's reconstruction filter, which the composite pass applies (null: none). */
+  get filter(): OutputFilter | null {
+    return this.passes.filter;
+  }
+
   /** One line for the stats overlay: ms per eye and the engine. */
   statsLine(): string {
     const ms = this.msPerEye.map((m) => m.toFixed(1)).join(' / ');

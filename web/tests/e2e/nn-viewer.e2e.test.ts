@@ -2,7 +2,8 @@
  * Enhancement inside the real viewer (`pointlift view --model`, built web/dist):
  * the network changes exactly the centre tile, switches off live, runs in both
  * eyes of an emulated Quest 3 session, a 4-channel model (RGB + the splat code in
- * alpha) is fed the code exactly as the splat pass writes it, and a model the gl engine
+ * alpha) is fed the code exactly as the splat pass writes it, a model's reconstruction filter is
+ * applied by the composite for both engines alike, and a model the gl engine
  * cannot run gives a message while the viewer keeps rendering splats (a corrupt file
  * never reaches it: `pointlift view` refuses it).
  */
@@ -317,6 +318,41 @@ for (const engine of ['gl', 'auto'] as const) {
     });
   });
 }
+
+// a model whose graph leaves its reconstruction filter (metadata `filter`) to the composite pass
+describe('a model with a reconstruction filter', () => {
+  it('is filtered by the composite alike with the gl engine and with the asynchronous ort one', async () => {
+    const shown: Record<string, Pixels> = {};
+    let off: Pixels | null = null;
+    for (const engine of ['gl', 'ort-wasm'] as const) {
+      const v = await openViewer({
+        assets: [ply],
+        model: model('fast_smooth.onnx'),
+        query: { size: '128x128', shadows: '0', engine },
+      });
+      try {
+        const filter = await v.page.evaluate(
+          () => (window.pointlift.viewer.getEnhancer() as unknown as { filter: unknown } | null)?.filter,
+        );
+        expect(filter, engine).toEqual({ sigma: 1, coverage_gain: 50 });
+        await v.page.evaluate((c) => window.pointlift.setCamera(c), CAMERA);
+        await v.page.evaluate(() => window.pointlift.setEnhancement(false));
+        off = await v.pixels();
+        await v.page.evaluate(() => window.pointlift.setEnhancement(true));
+        shown[engine] = await enhancedPixels(v, 30_000);
+        const d = changed(shown[engine], off, 2, { x0: 32, x1: 96, y0: 32, y1: 96 });
+        expect(d.inside, engine).toBeGreaterThan(100); // the splats' texture, smoothed
+        expect(d.outside, engine).toBe(0);
+        expect(v.errors, engine).toEqual([]);
+      } finally {
+        await v.close();
+      }
+    }
+    // one composite for both: the ort result is filtered with the coverage of the crop it was run on
+    const d = changed(shown.gl, shown['ort-wasm'], 1);
+    expect(d.inside + d.outside).toBe(0);
+  });
+});
 
 describe('models the viewer cannot enhance with', () => {
   // engine=gl: with auto, ort would run the op gl lacks

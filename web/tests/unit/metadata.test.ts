@@ -5,6 +5,7 @@ import {
   LAYOUTS,
   OnnxError,
   inputChannelsOf,
+  outputFilterOf,
   readMetadata,
   splatParamsOf,
   trainedPoints,
@@ -84,5 +85,15 @@ describe('model metadata', () => {
     expect(trainedPoints({ range: [10000, 300000] })).toBe(54772);
     expect(trainedPoints({ fraction: 0.1 })).toBeNaN();
     expect(trainedPoints(undefined)).toBeNaN();
+  });
+
+  it('reads the reconstruction filter (JSON), none when absent, and refuses one it cannot apply', () => {
+    const spec = { sigma: 1, coverage_gain: 50 };
+    const meta = readMetadata(withMetadata({ 'pointlift.filter': JSON.stringify(spec) }));
+    expect(outputFilterOf(meta)).toEqual(spec);
+    expect(outputFilterOf(readMetadata(withMetadata({})))).toBeNull();
+    for (const bad of [{ sigma: 0, coverage_gain: 50 }, { sigma: 1 }, { sigma: '1', coverage_gain: 50 }, 7]) {
+      expect(() => outputFilterOf({ filter: bad }), JSON.stringify(bad)).toThrow(/pointlift\.filter .*positive sigma/);
+    }
   });
 });
