@@ -29,6 +29,17 @@ def _time(fn, reps):
     return out
 
 
+def _session(path: Path, spin: bool):
+    """An onnxruntime CPU session whose intra-op threads spin between runs (onnxruntime's default) or
+    sleep: on this 2-core machine the spinning threads of a session slowed the runs of every model
+    (paper 157 -> 190-265 ms) and the more so the more sessions were loaded, fast the most."""
+    import onnxruntime as ort
+
+    so = ort.SessionOptions()
+    so.add_session_config_entry("session.intra_op.allow_spinning", "1" if spin else "0")
+    return ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
+
+
 def run() -> dict:
     import onnxruntime as ort
 
@@ -48,22 +59,31 @@ def run() -> dict:
     torch.manual_seed(0)
     nets = {a: build(arch, **kw).eval() for a, (arch, kw) in designs.items()}
     x4 = np.random.default_rng(0).random((1, 4, SIZE, SIZE), dtype=np.float32)
-    xs = {a: x4[:, : in_channels(nets[a])] for a in archs}  # each net's own input channels
+    xs = {a: np.ascontiguousarray(x4[:, : in_channels(nets[a])]) for a in archs}  # each net's own input channels
     xts = {a: torch.from_numpy(np.ascontiguousarray(xs[a])) for a in archs}
-    sessions = {}
+    sessions, spinning = {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         for i, a in enumerate(archs):
             path = Path(tmp) / f"net{i}.onnx"
             export_model(nets[a], path, {"tile": SIZE, "splat": {}, "input_points": {}, "eval": {}, "training": {}})
-            sessions[a] = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+            sessions[a], spinning[a] = _session(path, spin=False), _session(path, spin=True)
     ort_ms = {a: [] for a in archs}
+    spin_ms = {a: [] for a in archs}
     torch_ms = {a: [] for a in archs}
     for a in archs:  # warm-up
         sessions[a].run(None, {"input": xs[a]})
+        spinning[a].run(None, {"input": xs[a]})
+    # one engine at a time, the networks interleaved within it (they see the same machine load): the
+    # threads of one engine that spin after its run (torch's OpenMP, onnxruntime by default) would slow the other's
+    for _ in range(reps):
+        for a in archs:
+            ort_ms[a] += _time(lambda: sessions[a].run(None, {"input": xs[a]}), 1)
+    for _ in range(reps):
+        for a in archs:
+            spin_ms[a] += _time(lambda: spinning[a].run(None, {"input": xs[a]}), 1)
     with torch.no_grad():
-        for _ in range(reps):  # interleaved: both see the same machine load
+        for _ in range(reps):
             for a in archs:
-                ort_ms[a] += _time(lambda: sessions[a].run(None, {"input": xs[a]}), 1)
                 torch_ms[a] += _time(lambda: nets[a](xts[a]), 1)
 
     # training steps per second (CPU, batch 4 of 128^2 crops, default loss)
@@ -86,6 +106,7 @@ def run() -> dict:
         steps_s[a] = 1.0 / statistics.median(_time(step, 2 if QUICK else 5))
 
     med = {a: statistics.median(ort_ms[a]) * 1e3 for a in archs}
+    smed = {a: statistics.median(spin_ms[a]) * 1e3 for a in archs}
     tmed = {a: statistics.median(torch_ms[a]) * 1e3 for a in archs}
     rows = []
     for a in archs:
@@ -96,6 +117,8 @@ def run() -> dict:
                 "GMAC @720²": round(count_macs(nets[a], SIZE, SIZE) / 1e9, 3),
                 "onnxruntime ms": round(med[a], 1),
                 "speed-up vs paper (ort)": round(med["paper"] / med[a], 1),
+                "ort ms, threads spinning": round(smed[a], 1),
+                "speed-up (spinning)": round(smed["paper"] / smed[a], 1),
                 "torch ms": round(tmed[a], 1),
                 "speed-up vs paper (torch)": round(tmed["paper"] / tmed[a], 1),
                 "train steps/s (4×128², CPU)": round(steps_s[a], 2),
@@ -107,7 +130,11 @@ def run() -> dict:
         "rows": rows,
         "notes": [
             f"median of {reps} interleaved single-image runs, NCHW float32, onnxruntime {ort.__version__} "
-            f"CPUExecutionProvider (default threads) and torch {torch.__version__} eager, on {os.cpu_count()} CPUs",
+            f"CPUExecutionProvider (default thread count; threads sleep between runs: "
+            f"session.intra_op.allow_spinning 0) and torch {torch.__version__} eager, on {os.cpu_count()} CPUs",
+            "ort ms, threads spinning: onnxruntime's default (allow_spinning 1): on few cores the threads that "
+            "spin between runs take the cores from the work, the more sessions the more",
+            "each engine timed on its own (onnxruntime, onnxruntime spinning, torch), the networks interleaved within it",
             "training steps/s: Adam step with the stlpips_alex+l1 loss on a batch of 4 random 128² crops",
             "fast + filter: onnxruntime runs its graph, which ends before the filter (the model metadata's "
             "'filter'; the viewer's composite pass applies it: bench/web_nn.py); torch runs the filter too",
