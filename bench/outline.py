@@ -37,14 +37,14 @@ def outline_error(model: Path, density: Path, views: int | None) -> dict[str, fl
     from pointlift.data.manifest import Manifest
     from pointlift.evaluate import choose_units, density_key
     from pointlift.export import run_onnx
-    from pointlift.model_meta import read_metadata
+    from pointlift.model_meta import data_channels, read_metadata
     from pointlift.nn.losses import outline_loss
     from pointlift.splat.params import SplatParams
 
-    pairs = PairDataset(density, None)
+    meta = read_metadata(model)
+    pairs = PairDataset(density, None, channels=data_channels(meta))
     background = tuple(SplatParams.from_dict(Manifest.load(density).splat).background)
     sess = ort.InferenceSession(str(model), providers=["CPUExecutionProvider"])
-    meta = read_metadata(model)
     sums: dict[int, list[float]] = {}  # per input density (points)
     for i in (i for u in choose_units(pairs.views, views) for i in u):
         s = pairs[i]
@@ -52,7 +52,7 @@ def outline_error(model: Path, density: Path, views: int | None) -> dict[str, fl
         out = run_onnx(sess, x, meta)[:, :3]
         acc = sums.setdefault(pairs.views[i].points, [0.0, 0.0])
         acc[0] += float(outline_loss(out, y, x, m, background))
-        acc[1] += float(outline_loss(x, y, x, m, background))
+        acc[1] += float(outline_loss(x[:, :3], y, x, m, background))
     return {density_key(p): round(a / b, 3) for p, (a, b) in sorted(sums.items())}
 
 

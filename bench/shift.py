@@ -42,13 +42,13 @@ def grid_dependence(model: Path, folder: Path, views: int = 8) -> dict[str, floa
     from pointlift.data.dataset import PairDataset
     from pointlift.data.manifest import Manifest
     from pointlift.export import run_onnx
-    from pointlift.model_meta import read_metadata
+    from pointlift.model_meta import data_channels, read_metadata
     from pointlift.splat.params import SplatParams
 
-    pairs = PairDataset(folder, None)
+    meta = read_metadata(model)
+    pairs = PairDataset(folder, None, channels=data_channels(meta))
     bg = np.asarray(SplatParams.from_dict(Manifest.load(folder).splat).background, np.float32)[:, None, None]
     sess = ort.InferenceSession(str(model), providers=["CPUExecutionProvider"])
-    meta = read_metadata(model)
 
     def f(x: np.ndarray) -> np.ndarray:
         return run_onnx(sess, torch.from_numpy(x[None]), meta)[0, :3].numpy()
@@ -63,13 +63,14 @@ def grid_dependence(model: Path, folder: Path, views: int = 8) -> dict[str, floa
     grid, edit = [], []
     for i in picks:
         s = pairs[int(i)]
-        x, m = s["input"].numpy()[:3], s["mask"].numpy()[0] > 0.5
+        x, m = s["input"].numpy(), s["mask"].numpy()[0] > 0.5
+        fill = np.concatenate([bg, np.zeros((len(x) - 3, 1, 1), np.float32)])  # the background; no splat code
         fx = f(x)
-        edit.append(float(np.abs(fx - x)[:, m].mean()))
+        edit.append(float(np.abs(fx - x[:3])[:, m].mean()))
         for k in MOVES:
             mk = moved(m[None].astype(np.float32), k, 0.0)[0] > 0.5
             mk[:, : k + 8] = False  # the column shifted in is background, not the person
-            grid.append(float(np.abs(f(moved(x, k, bg)) - moved(fx, k, bg))[:, mk].mean()))
+            grid.append(float(np.abs(f(moved(x, k, fill)) - moved(fx, k, bg))[:, mk].mean()))
     return {"grid dependence": round(float(np.mean(grid)), 5), "edit": round(float(np.mean(edit)), 5)}
 
 

@@ -52,10 +52,12 @@ RECOLOUR=${RECOLOUR:-0.5}
 # the fast net's design: FastNet keywords as JSON without spaces; empty continues INIT's own design.
 # '{"in_ch":4,"hidden":44}' reads the splat code as a fourth input channel (bench/code.py);
 # '{"hidden":58,"smooth":1.0}' (nn.arch.FILTER_DESIGN, the shipped model's design) adds the reconstruction
-# filter (bench/smooth.py): a 1 px Gaussian over the pixels the splats cover, which the ONNX graph leaves to the
-# viewer's composite pass (model metadata "filter"). 900 steps of it from the previous default (validation chose
-# step 300) brought walk flicker 0.961/0.950 -> 0.904/0.810, orbit 0.869/0.872 -> 0.829/0.756 and stereo
-# 0.882/0.899/0.921/0.958 -> 0.869/0.822/0.803/0.788 of the input's, for ST-LPIPS at 10k-100k +0.02
+# filter (bench/smooth.py): a 1 px Gaussian over the pixels the splat code covers, which the ONNX graph leaves
+# to the viewer's composite pass (model metadata "filter"). 900 steps of it from the previous default (validation
+# chose step 300) brought walk flicker 0.961/0.950 -> 0.884/0.768, orbit 0.869/0.872 -> 0.829/0.756 and stereo
+# 0.882/0.899/0.921/0.958 -> 0.869/0.822/0.803/0.788 of the input's, for ST-LPIPS at 10k-100k +0.02. Its
+# coverage was first the colour's distance from white, which left the walking person's white suit unfiltered
+# (walk 0.904/0.810); on the training people the two coverages differ on 0.12 % of the covered pixels
 ARCH_KWARGS=${ARCH_KWARGS:-}
 # the splat pass's parameters over the SplatParams defaults (a JSON file or a model), empty for the
 # defaults; the model's metadata carries them to the viewer

@@ -143,7 +143,7 @@ GOOD = {"arch": "fast", "input_name": "input", "output_name": "output", "stride"
 
 def test_a_valid_model_passes(tmp_path):
     assert validate_model(_onnx(tmp_path / "m.onnx", GOOD))["stride"] == 1
-    spec = {"sigma": 1.0, "coverage_gain": 50.0}
+    spec = {"sigma": 1.0, "coverage": "splat code"}
     assert validate_model(_onnx(tmp_path / "f.onnx", {**GOOD, "filter": spec}))["filter"] == spec
 
 
@@ -153,7 +153,7 @@ def test_a_valid_model_passes(tmp_path):
         ("garbage", "not an ONNX model"),
         ("no_metadata", "not a pointlift model"),
         ("bad_json", "bad pointlift metadata"),
-        ("bad_filter", r"bad pointlift metadata \(filter .*sigma"),
+        ("bad_filter", r"bad pointlift metadata \(filter .*positive sigma"),
         ("custom_op", "operators the viewer cannot run"),
         ("wrong_input", "input or output the graph does not have"),
     ],
@@ -167,7 +167,7 @@ def test_bad_models_are_refused(case, problem, tmp_path):
     elif case == "bad_json":
         _onnx(path, GOOD, raw_meta={"pointlift.splat": "{not json"})
     elif case == "bad_filter":  # a filter the viewer cannot apply (sigma 0: a 0 / 0 kernel)
-        _onnx(path, {**GOOD, "filter": {"sigma": 0, "coverage_gain": 50.0}})
+        _onnx(path, {**GOOD, "filter": {"sigma": 0, "coverage": "splat code"}})
     elif case == "custom_op":
         _onnx(path, GOOD, op="Evil", domain="com.example")
     else:

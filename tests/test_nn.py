@@ -12,10 +12,13 @@ from pointlift.errors import PointliftError
 from pointlift.export import export_model
 from pointlift.nn import losses, metrics
 from pointlift.model_meta import LAYOUTS, read_metadata, validate_model
+from pointlift.model_meta import data_channels as data_channels_of
 from pointlift.nn.arch import (
     FILTER_DESIGN,
     apply_filter,
     build,
+    data_channels,
+    in_channels,
     count_macs,
     count_params,
     depth_to_space,
@@ -65,12 +68,12 @@ def test_fast_is_small_identity_at_start():
             assert torch.allclose(net(x), x)  # untrained = identity (global residual, zero last layer)
 
 
-def _covered_blur(x: np.ndarray, y: np.ndarray, sigma: float) -> np.ndarray:
-    """The reconstruction filter written out: each pixel of ``y`` that the input ``x`` covers (its
-    RGB sum 1/50 or more below white) becomes the 3x3-Gaussian-weighted mean of its covered
-    neighbours, the border pixels repeated; an uncovered pixel keeps its value (x, y: C, H, W)."""
+def _covered_blur(code: np.ndarray, y: np.ndarray, sigma: float) -> np.ndarray:
+    """The reconstruction filter written out: each pixel of ``y`` (C, H, W) where the splat code
+    (H, W) shows a splat becomes the 3x3-Gaussian-weighted mean of its covered neighbours, the
+    border pixels repeated; an uncovered pixel keeps its value."""
     h, w = y.shape[1:]
-    cover = np.clip(50 * (3 - x[:3].sum(0)), 0, 1)[None]
+    cover = (code > 0).astype(np.float64)[None]
     taps = [(dy, dx, np.exp(-(dy * dy + dx * dx) / (2 * sigma**2))) for dy in (-1, 0, 1) for dx in (-1, 0, 1)]
     total = sum(wt for _, _, wt in taps)
 
@@ -81,27 +84,44 @@ def _covered_blur(x: np.ndarray, y: np.ndarray, sigma: float) -> np.ndarray:
     return y + cover * (blur(y * cover) / (blur(cover) + 1e-4) - y)
 
 
+def _person(rgb: torch.Tensor) -> torch.Tensor:
+    """A splat image (1, 4, 40, 48): ``rgb`` (3, 22, 30) on the white background, splat codes of
+    0.6-1 under it (0 around), half of it white cloth: coverage the colour cannot tell from the background."""
+    x = torch.ones(1, 4, 40, 48)
+    x[:, 3] = 0
+    x[0, :3, 8:30, 10:40] = rgb
+    x[0, :3, 8:30, 25:40] = 1.0  # white cloth
+    x[0, 3, 8:30, 10:40] = 0.6 + 0.4 * torch.rand(22, 30)
+    return x
+
+
 def test_fast_reconstruction_filter_blurs_only_what_the_splats_cover(tmp_path):
-    """FastNet(smooth=S): the net's image through a Gaussian of S px over the covered pixels,
-    then the clip (untrained: the input so filtered); the white background and a uniform patch's
-    rim stay exact (no white bleeds in, where a plain blur mixed it); never trained; within the
-    720² budget with hidden 58; exported to ops the browser engine runs, onnxruntime as torch."""
+    """FastNet(smooth=S): the net's image through a Gaussian of S px over the pixels the splat code
+    covers, then the clip (untrained: the input so filtered); the background and a uniform patch's
+    rim stay exact (no white bleeds in, where a plain blur mixed it), white cloth is filtered with
+    the rest; never trained; within the 720² budget with hidden 58; the exported graph takes RGB
+    and ends before the filter, which onnxruntime's output through apply_filter matches."""
     torch.manual_seed(0)
     net = build("fast", **FILTER_DESIGN).eval()
-    x = torch.ones(1, 3, 40, 48)
-    x[:, :, 8:30, 10:40] = torch.rand(1, 3, 22, 30) * 0.9  # a person on the white background
+    assert data_channels(net) == 4 and in_channels(net) == 3
+    x = _person(torch.rand(3, 22, 30) * 0.9)
+    code = x[0, 3].numpy()
     with torch.no_grad():
         y = net(x)
-    np.testing.assert_allclose(y[0].numpy(), _covered_blur(x[0].numpy(), x[0].numpy(), 1.0), atol=1e-5)
-    assert torch.equal(y[..., :8, :], x[..., :8, :])  # the background is not touched
-    patch = torch.ones(1, 3, 40, 48)
-    patch[:, :, 8:30, 10:40] = torch.tensor([0.2, 0.5, 0.7])[:, None, None]
+    assert y.shape == (1, 3, 40, 48)
+    np.testing.assert_allclose(y[0].numpy(), _covered_blur(code, x[0, :3].numpy(), 1.0), atol=1e-5)
+    assert torch.equal(y[..., :8, :], x[:, :3, :8, :])  # the background is not touched
+    assert not torch.equal(y[..., 8:30, 24:27], x[:, :3, 8:30, 24:27])  # the edge onto white cloth is
+    patch = _person(torch.tensor([0.2, 0.5, 0.7])[:, None, None].expand(3, 22, 30))
+    patch[0, :3, 8:30, 25:40] = torch.tensor([0.2, 0.5, 0.7])[:, None, None]
     with torch.no_grad():
-        np.testing.assert_allclose(net(patch).numpy(), patch.numpy(), atol=1e-3)  # its rim keeps its colour
+        np.testing.assert_allclose(net(patch).numpy(), patch[:, :3].numpy(), atol=1e-3)  # its rim keeps its colour
         net.out.bias.fill_(0.4)  # the clip comes after the filter: a delta past [0, 1] is filtered first
-        want = np.clip(_covered_blur(x[0].numpy(), x[0].numpy() + 0.4, 1.0), 0, 1)
+        want = np.clip(_covered_blur(code, x[0, :3].numpy() + 0.4, 1.0), 0, 1)
         np.testing.assert_allclose(net(x)[0].numpy(), want, atol=1e-5)
         net.out.bias.zero_()
+        with pytest.raises(ValueError, match="splat code"):
+            net(x[:, :3])  # the filter has no coverage without the code
     assert count_params(net) == count_params(build("fast", hidden=58))  # nothing to learn in it
     assert count_macs(net, 720, 720) <= 0.805e9 < count_macs(build("fast", smooth=1.0), 720, 720)
     for p in net.parameters():  # trained in spirit
@@ -109,17 +129,20 @@ def test_fast_reconstruction_filter_blurs_only_what_the_splats_cover(tmp_path):
     meta = {"tile": 64, "splat": {}, "input_points": {}, "eval": {}, "training": {}}
     info = export_model(net, tmp_path / "s.onnx", meta)
     graph = onnx.load(str(tmp_path / "s.onnx")).graph
-    # the graph ends before the filter and the clip: its metadata names them for the consumer,
-    # and parity is onnxruntime's output through apply_filter against torch
+    # the graph takes RGB and ends before the filter and the clip: its metadata names them for the
+    # consumer, and parity is onnxruntime's output through apply_filter against torch
     assert {n.op_type for n in graph.node} == ALLOWED_FAST_OPS - {"Clip"} and info["parity"] < 1e-4
-    assert info["filter"] == {"sigma": 1.0, "coverage_gain": 50.0}
+    assert info["filter"] == {"sigma": 1.0, "coverage": "splat code"} and info["input_channels"] == 3
+    assert data_channels_of(info) == 4
     sess = ort.InferenceSession(str(tmp_path / "s.onnx"), providers=["CPUExecutionProvider"])
-    graph_out = sess.run(None, {"input": x.numpy()})[0]
+    graph_out = sess.run(None, {"input": x[:, :3].numpy()})[0]
     with torch.no_grad():
-        want = np.clip(_covered_blur(x[0].numpy(), graph_out[0], 1.0), 0, 1)  # the filter as written out above
+        want = np.clip(_covered_blur(code, graph_out[0], 1.0), 0, 1)  # the filter as written out above
         np.testing.assert_allclose(net(x)[0].numpy(), want, atol=1e-5)
     raw = torch.from_numpy(graph_out)
     assert apply_filter(None, x, raw) is raw  # a model without a filter: its graph's output is the image
+    with pytest.raises(ValueError, match="splat code"):
+        apply_filter(info["filter"], x[:, :3], raw)
 
 
 def test_refit_starts_a_narrower_mlp_where_the_wider_one_was():

@@ -27,7 +27,7 @@ PY = sys.executable
 
 @pytest.fixture(scope="module")
 def data(tmp_path_factory):
-    return make_dataset(tmp_path_factory.mktemp("nn") / "data", views_per_depth=1)
+    return make_dataset(tmp_path_factory.mktemp("nn") / "data", views_per_depth=1, code=True)  # as generated: RGBA
 
 
 def _cfg(data, out, **kw):
@@ -214,7 +214,7 @@ def test_init_starts_from_an_onnx_model_or_a_checkpoint(data, tmp_path, capsys):
     a run's checkpoint; another architecture or a foreign file is one line."""
     import onnxruntime as ort
 
-    from pointlift.nn.arch import build
+    from pointlift.nn.arch import build, data_channels
     from pointlift.nn.checkpoint import design_of, init_weights
 
     shipped = Path(__file__).resolve().parents[1] / "models/default/model.onnx"
@@ -222,6 +222,7 @@ def test_init_starts_from_an_onnx_model_or_a_checkpoint(data, tmp_path, capsys):
     tensors = len(net.state_dict())
     assert init_weights(shipped, net, "fast") == f"model.onnx (fast, {tensors} tensors)"  # all of it, nothing else
     x = torch.rand(1, 3, 64, 64)
+    x = torch.cat([x, (torch.rand(1, 1, 64, 64) > 0.3) * 0.8], 1)[:, : data_channels(net)]  # + a code if it reads one
     sess = ort.InferenceSession(str(shipped), providers=["CPUExecutionProvider"])
     want = run_onnx(sess, x, read_metadata(shipped))  # the graph, then any filter its metadata names
     np.testing.assert_allclose(net(x).detach().numpy(), want.numpy(), atol=1e-5)
@@ -259,16 +260,18 @@ def test_init_starts_from_an_onnx_model_or_a_checkpoint(data, tmp_path, capsys):
     assert err.startswith("pointlift train: error: ") and "junk.pt" in err and "\n" not in err
 
 
-def test_a_design_with_the_output_filter_trains_and_is_continued(data, tmp_path):
+def test_a_design_with_the_output_filter_trains_and_is_continued(tmp_path, capsys):
     """--arch-kwargs '{"smooth": S}' trains the fast net with its fixed output filter (the design's,
-    never stored as weights), the export records the design, and --init of that model without
-    --arch-kwargs continues it: the same filter, the same image."""
+    never stored as weights) on inputs with the splat code it reads coverage from, the export
+    records the design and takes RGB, and --init of that model without --arch-kwargs continues it:
+    the same filter, the same image; inputs without the code are one line naming a file."""
     import onnxruntime as ort
 
-    import onnx
+    from nn_synth import make_dataset
 
-    from pointlift.nn.arch import Smooth, gaussian3
+    from pointlift.nn.arch import gaussian3
 
+    data = make_dataset(tmp_path / "code", code=True)
     base = ["train", "--steps", "2", "--crop", "32", "--lr", "1e-2", "--no-progress"]
     design = '{"hidden": 58, "smooth": 1.0}'
     assert cli([*base, str(data), "--out", str(tmp_path / "a"), "--arch-kwargs", design]) == 0
@@ -276,22 +279,25 @@ def test_a_design_with_the_output_filter_trains_and_is_continued(data, tmp_path)
     assert ckpt["arch_kwargs"] == {"hidden": 58, "smooth": 1.0}
     assert not any(k.startswith("smooth.") for k in weights)  # nothing of it is trained or stored
     assert cli(["export", str(tmp_path / "a"), "--out", str(tmp_path / "a.onnx")]) == 0
-    assert read_metadata(tmp_path / "a.onnx")["training"]["arch_kwargs"] == {"hidden": 58, "smooth": 1.0}
+    meta = read_metadata(tmp_path / "a.onnx")
+    assert meta["training"]["arch_kwargs"] == {"hidden": 58, "smooth": 1.0}
+    assert meta["filter"] == {"sigma": 1.0, "coverage": "splat code"} and meta["input_channels"] == 3
     assert (
         cli([*base, "--lr", "1e-12", str(data), "--out", str(tmp_path / "b"), "--init", str(tmp_path / "a.onnx")]) == 0
     )
     model, ckpt = load_checkpoint(tmp_path / "b", "last")
     assert ckpt["arch_kwargs"] == {"hidden": 58, "smooth": 1.0}
     assert torch.equal(model.smooth.kernel, gaussian3(1.0))
-    x = torch.rand(1, 3, 64, 64)
+    x = PairDataset(data, None, channels=4)[0]["input"][None]  # RGB + the splat code
     sess = ort.InferenceSession(str(tmp_path / "a.onnx"), providers=["CPUExecutionProvider"])
-    assert "Div" not in {
-        n.op_type for n in onnx.load(str(tmp_path / "a.onnx")).graph.node
-    }  # the graph ends before the filter
-    assert read_metadata(tmp_path / "a.onnx")["filter"] == {"sigma": 1.0, "coverage_gain": Smooth.K}
-    want = run_onnx(sess, x, read_metadata(tmp_path / "a.onnx"))
+    want = run_onnx(sess, x, meta)  # the graph on RGB, then the filter over the code's coverage
     with torch.no_grad():
         np.testing.assert_allclose(model(x).numpy(), want.numpy(), atol=1e-4)
+    capsys.readouterr()
+    no_code = make_dataset(tmp_path / "rgb")
+    assert cli([*base, str(no_code), "--out", str(tmp_path / "bad"), "--arch-kwargs", design]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "no alpha" in err and "input/" in err, err
 
 
 def test_splat_code_design_trains_from_an_rgb_run(data, tmp_path, capsys):
@@ -310,7 +316,7 @@ def test_splat_code_design_trains_from_an_rgb_run(data, tmp_path, capsys):
     assert cli(["export", str(tmp_path / "c4"), "--out", str(tmp_path / "c4.onnx")]) == 0
     assert read_metadata(tmp_path / "c4.onnx")["input_channels"] == 4
     capsys.readouterr()
-    assert cli([*four, str(data), "--out", str(tmp_path / "bad")]) == 2
+    assert cli([*four, str(make_dataset(tmp_path / "rgb")), "--out", str(tmp_path / "bad")]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "no alpha" in err and "input/" in err, err
 

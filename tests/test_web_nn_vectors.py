@@ -40,10 +40,12 @@ def test_models_are_valid_and_outputs_not_trivial(vectors):
         x = np.fromfile(OUT / case["input"], np.float32).reshape(case["inputShape"])
         y = np.fromfile(OUT / case["output"], np.float32).reshape(case["outputShape"])
         assert np.isfinite(y).all(), case["name"]
-        # `fast` outputs its input's channels (the image first), `paper` and the op nets 3
-        assert y.shape == (1, 3 if case["arch"] == "paper" else x.shape[1], index["size"], index["size"])
+        # `fast` outputs its net's input channels (the image first), `paper` and the op nets 3; a model
+        # with a filter is run on RGB + splat code and its reference is the filtered image (3)
+        shown = 3 if case["arch"] == "paper" or "pointlift.filter" in case["metadata"] else x.shape[1]
+        assert y.shape == (1, shown, index["size"], index["size"])
         # a gl result within 2e-3 of the reference must mean something: the net changes its input
-        assert np.abs(y - x).max() > 0.02, case["name"]
+        assert np.abs(y - x[:, : y.shape[1]]).max() > 0.02, case["name"]
         assert y.std() > 0.01, case["name"]
 
 
@@ -62,8 +64,11 @@ def test_splat_code_case(vectors):
     assert 0.1 < covered.mean() < 0.9  # background and splats both present
     assert code[covered].min() >= CODE_EDGE - 1e-6 and code.max() <= 1
     assert len(np.unique(code[covered])) > 2  # a code that varies inside the squares
-    # the rest are RGB models (input_channels 3, also where older exports lack the key)
-    assert all(c["inputShape"][1] == 3 for c in index["cases"] if c["name"] != "fast_code")
+    # the rest are RGB models (input_channels 3, also where older exports lack the key); the filter's
+    # case is fed RGB + the splat code it reads coverage from, its graph RGB
+    assert all(c["inputShape"][1] == 3 for c in index["cases"] if c["name"] not in ("fast_code", "fast_smooth"))
+    smooth = next(c for c in index["cases"] if c["name"] == "fast_smooth")
+    assert smooth["inputShape"][1] == 4 and smooth["metadata"].get("pointlift.input_channels", "3") == "3"
 
 
 def test_every_claimed_op_and_variant_is_covered(vectors):

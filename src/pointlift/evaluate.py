@@ -35,7 +35,7 @@ from .config_cli import option
 from .data.dataset import PairDataset, has_levels, spread_over_depths
 from .errors import fail
 from .export import export_run, run_onnx
-from .model_meta import validate_model
+from .model_meta import data_channels, validate_model
 from .nn import metrics as M
 from .nn.arch import crop_to_stride, rgb_of
 
@@ -209,7 +209,7 @@ def evaluate(
     meta = validate_model(onnx_path)  # parses, checks, metadata present: else one line
     if subjects is None:
         subjects = run_val
-    pairs = PairDataset(dataset, subjects, channels=meta["input_channels"])
+    pairs = PairDataset(dataset, subjects, channels=data_channels(meta))  # the splat code too where the filter reads it
     if len(pairs) == 0:
         raise fail(Path(dataset) / "manifest.json", "no views to evaluate")
     levels = has_levels(pairs.manifest)

@@ -27,7 +27,7 @@ import torch
 from .atomic import atomic_path
 from .errors import PointliftError, fail
 from .model_meta import read_metadata, write_metadata
-from .nn.arch import apply_filter, build, filter_spec, in_channels
+from .nn.arch import apply_filter, build, data_channels, filter_spec, in_channels
 from .nn.checkpoint import load_checkpoint_dict
 from .nn.losses import EXTRA_TERMS
 from .splat.params import SplatParams
@@ -138,11 +138,13 @@ def fold_constants(proto: onnx.ModelProto) -> None:
 
 
 def run_onnx(sess: Any, x: torch.Tensor, meta: dict[str, Any]) -> torch.Tensor:
-    """What a model file makes of ``x`` (N, C, H, W), as the viewer shows it: its graph in the
-    onnxruntime session ``sess``, then the reconstruction filter and clip its metadata (``meta``:
-    read_metadata) asks for (nn.arch.apply_filter)."""
+    """What a model file makes of the splat image ``x`` (N, C, H, W; model_meta.data_channels of
+    them), as the viewer shows it: its graph in the onnxruntime session ``sess`` on the graph's
+    input channels, then the reconstruction filter and clip its metadata (``meta``: read_metadata)
+    asks for (nn.arch.apply_filter, reading the splat code, channel 3)."""
     names = (meta.get("input_name") or sess.get_inputs()[0].name, meta.get("output_name") or sess.get_outputs()[0].name)
-    y = torch.from_numpy(np.asarray(sess.run([names[1]], {names[0]: x.numpy()})[0]))
+    graph_in = np.ascontiguousarray(x[:, : int(meta.get("input_channels", 3))].numpy())
+    y = torch.from_numpy(np.asarray(sess.run([names[1]], {names[0]: graph_in})[0]))
     return apply_filter(meta.get("filter"), x, y)
 
 
@@ -155,10 +157,12 @@ def parity(model: torch.nn.Module, onnx_path: str | os.PathLike[str], sizes: Seq
     worst = 0.0
     model = model.eval()
     for h, w in sizes:
-        x = torch.rand(1, in_channels(model), h, w, generator=gen)
+        x = torch.rand(1, data_channels(model), h, w, generator=gen)
+        if x.shape[1] > 3:  # a splat code: 0 (no splat) on about a third of the pixels, as on a splat image
+            x[:, 3] *= x[:, 3] > 0.3
         with torch.no_grad():
             ref = model(x).numpy()
-            out = run_onnx(sess, x, {"filter": filter_spec(model)}).numpy()
+            out = run_onnx(sess, x, {"filter": filter_spec(model), "input_channels": in_channels(model)}).numpy()
         if out.shape != ref.shape:
             raise PointliftError(f"{onnx_path}: output shape {out.shape} != torch {ref.shape}")
         worst = max(worst, float(np.abs(out - ref).max()))

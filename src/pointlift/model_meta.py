@@ -31,8 +31,9 @@ KEYS = {
     "pointlift.splat": "JSON SplatParams the training inputs were rendered with",
     "pointlift.input_points": "JSON {'fraction': f}, {'points': n} or {'range': [lo, hi]}: input density of the training data",
     "pointlift.eval": "JSON evaluation figures (Table 3, per depth) on held-out people",
-    "pointlift.filter": "JSON {'sigma': px, 'coverage_gain': k}, only where the graph leaves its output unfiltered and unclipped: "
-    "the consumer applies the reconstruction filter over the pixels the input covers, then clips to [0, 1] (nn.arch.apply_filter)",
+    "pointlift.filter": "JSON {'sigma': px, 'coverage': 'splat code'}, only where the graph leaves its output unfiltered and "
+    "unclipped: the consumer applies the reconstruction filter over the pixels where the splat code of the input's splat "
+    "image is above 0, then clips to [0, 1] (nn.arch.apply_filter)",
     "pointlift.training": "JSON: dataset, steps, loss and the weights of the terms beside it, the share of recoloured crops, wall time, hardware, arch_kwargs (the design)",
 }
 LAYOUTS = {3: "NCHW float32 RGB [0,1]", 4: "NCHW float32 RGBA [0,1], A = splat code"}
@@ -130,7 +131,7 @@ def validate_model(path: str | os.PathLike) -> dict:
     if "filter" in meta and not _good_filter(meta["filter"]):
         raise fail(
             path,
-            f"bad pointlift metadata (filter {json.dumps(meta['filter'])}: sigma and coverage_gain must be positive numbers)",
+            f"bad pointlift metadata (filter {json.dumps(meta['filter'])}: expected a positive sigma and coverage 'splat code')",
         )
     foreign = sorted({f"{n.domain}.{n.op_type}" for n in model.graph.node if n.domain not in SUPPORTED_DOMAINS})
     if foreign:
@@ -142,8 +143,14 @@ def validate_model(path: str | os.PathLike) -> dict:
 
 
 def _good_filter(spec: object) -> bool:
-    """A ``filter`` the viewer and nn.arch.apply_filter can apply: positive, finite sigma and coverage gain."""
-    if not isinstance(spec, dict) or set(spec) != {"sigma", "coverage_gain"}:
+    """A ``filter`` the viewer and nn.arch.apply_filter can apply: a positive, finite sigma, coverage from the splat code."""
+    if not isinstance(spec, dict) or set(spec) != {"sigma", "coverage"} or spec["coverage"] != "splat code":
         return False
-    values = list(spec.values())
-    return all(isinstance(v, (int, float)) and not isinstance(v, bool) and 0 < v < 1e6 for v in values)
+    sigma = spec["sigma"]
+    return isinstance(sigma, (int, float)) and not isinstance(sigma, bool) and 0 < sigma < 1e6
+
+
+def data_channels(meta: dict) -> int:
+    """Channels of the splat image a model is run on (read_metadata's dict): its graph's
+    ``input_channels``, and 4 where its ``filter`` reads the splat code (channel 3, LAYOUTS[4])."""
+    return 4 if meta.get("filter") else int(meta.get("input_channels", 3))

@@ -75,7 +75,7 @@ from .atomic import atomic_json, atomic_path
 from .config_cli import option
 from .data.manifest import Manifest
 from .errors import PointliftError, fail
-from .nn.arch import FastNet, build, count_params, in_channels, rgb_of
+from .nn.arch import FastNet, build, count_params, data_channels, rgb_of
 from .nn.checkpoint import design_of, init_weights, resume_state, rng_state
 from .nn.refit import refit_output, wider_reference
 from .nn.losses import DEFAULT_LOSS, EXTRA_TERMS, Loss, outline_loss, shift_loss, temporal_loss
@@ -413,7 +413,7 @@ class Trainer:
         self.background = tuple(SplatParams.from_dict(manifest.splat).background)  # the splat pass's clear colour
         train_subjects, val_subjects = split_subjects(cfg.dataset, cfg.val_subjects, cfg.seed, cfg.monitor_subjects)
         cfg.val_subjects = val_subjects
-        c = in_channels(self.model)
+        c = data_channels(self.model)  # the net's input channels, and the splat code where its filter reads it
         self.pairs = PairDataset(cfg.dataset, train_subjects, first_frames=True, channels=c)
         val_pairs = (
             scoring_data("--val-data", cfg.val_data, manifest, train_subjects + cfg.monitor_subjects, c)

@@ -37,6 +37,8 @@ are multiples of ``STRIDES[arch]``:
   the model metadata's ``filter`` (``Smooth.spec``) names it, and every consumer applies it
   (``apply_filter``; in the viewer one fused pass in the composite, where it costs next to
   nothing, while onnxruntime on a CPU spent 34 ms on its full-resolution ops: bench/nn_latency).
+  Its coverage is the splat code, so a net with the filter is run on RGB + code in Python
+  (``data_channels``) while its graph takes RGB.
 
 Input channels (``in_ch``, the model metadata's ``input_channels``): 3 is RGB; 4 adds the
 splat code the splat pass writes into alpha (``SplatParams.CODE_EDGE``: 1 at the point,
@@ -59,6 +61,8 @@ from typing import Any, cast
 import torch
 import torch.nn.functional as F
 from torch import nn
+
+from .. import model_meta
 
 ARCHS = ("paper", "fast")
 FILTER_DESIGN = {"hidden": 58, "smooth": 1.0}
@@ -263,49 +267,44 @@ class Smooth(nn.Module):
     outline mixed the white background into the person's rim, the error a 6 m view is made of, so
     the blur is a normalised convolution: each covered pixel becomes the weighted mean of its
     covered neighbours, ``blur(y * c) / blur(c)``, and an uncovered one (background, a hole the net
-    fills) keeps its value. Coverage ``c`` is the input pixel's distance from the white background
-    (``SplatParams.background``), ``clip(K * (3 - r - g - b), 0, 1)``: 1 once the channel sum is
-    ``1/K`` below white. Nothing here is trained, and the weights are the design's (buffers that
-    no file overrides): the net learns to sharpen before the filter where its losses ask."""
+    fills) keeps its value. Coverage ``c`` is where the splat pass drew: its splat code (the splat
+    image's alpha, SplatParams.CODE_EDGE..1 on a splat, 0 elsewhere) above 0. An earlier coverage,
+    the colour's distance from the white background, read white cloth as background and left the
+    walking person's white suit unfiltered (walk flicker at 1 m 0.904 where the code gives 0.884).
+    Nothing here is trained, and the weights are the design's (buffers that no file overrides): the
+    net learns to sharpen before the filter where its losses ask."""
 
-    K = 50.0  # coverage gain: a splat within 1/50 of white in its channel sum reads as background
-    cover_w: torch.Tensor
-    cover_b: torch.Tensor
+    COVERAGE = "splat code"  # what the model metadata's filter says its coverage is read from
     kernel: torch.Tensor
 
-    def __init__(self, channels: int, sigma: float, gain: float = K):
+    def __init__(self, channels: int, sigma: float):
         super().__init__()
-        self.sigma, self.channels, self.gain = sigma, channels, gain
-        cover = torch.zeros(1, channels, 1, 1)
-        cover[:, :3] = -gain  # the RGB channels decide (a fourth, the splat code, passes through)
-        self.register_buffer("cover_w", cover, persistent=False)
-        self.register_buffer("cover_b", torch.tensor([3 * gain]), persistent=False)
+        self.sigma, self.channels = sigma, channels
         self.register_buffer("kernel", gaussian3(sigma), persistent=False)
 
-    def spec(self) -> dict[str, float]:
+    def spec(self) -> dict[str, Any]:
         """The filter as the model metadata's ``filter`` states it (model_meta.KEYS)."""
-        return {"sigma": self.sigma, "coverage_gain": self.gain}
+        return {"sigma": self.sigma, "coverage": self.COVERAGE}
 
     @classmethod
     def of_spec(cls, spec: dict[str, Any], channels: int) -> Smooth:
         """The filter a model metadata's ``filter`` names (validated by model_meta.validate_model)."""
-        return cls(channels, float(spec["sigma"]), float(spec.get("coverage_gain", cls.K)))
+        return cls(channels, float(spec["sigma"]))
 
-    def forward(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
-        """``y`` (the net's image) filtered over the pixels that ``x`` (its input) covers."""
-        c1 = torch.clamp(F.conv2d(x, self.cover_w, self.cover_b), 0.0, 1.0)
-        weight = F.conv2d(F.pad(c1, (1, 1, 1, 1), mode="replicate"), self.kernel)
-        # one channel of coverage, repeated by Concat: the browser engine multiplies images of one shape
-        c, weight = (torch.cat([t] * self.channels, dim=1) for t in (c1, weight))
-        kernel = self.kernel.expand(self.channels, 1, 3, 3)
-        mean = F.conv2d(F.pad(y * c, (1, 1, 1, 1), mode="replicate"), kernel, groups=self.channels)
-        # weight >= the centre tap where c = 1; the 1e-4 (a normal half float, for the viewer's fp16 textures)
-        # only keeps 0 / 0 away where c = 0
+    def forward(self, code: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+        """``y`` (the net's image) filtered over the pixels where ``code`` (N, 1, H, W: the splat code
+        of its input) shows a splat."""
+        c = (code > 0).to(y.dtype)
+        pad = (1, 1, 1, 1)
+        weight = F.conv2d(F.pad(c, pad, mode="replicate"), self.kernel)
+        kernel = self.kernel.expand(y.shape[1], 1, 3, 3)
+        mean = F.conv2d(F.pad(y * c, pad, mode="replicate"), kernel, groups=y.shape[1])
+        # weight >= the centre tap where c = 1; the 1e-4 only keeps 0 / 0 away where c = 0
         return y + c * (mean / (weight + 1e-4) - y)
 
     def macs(self, pixels: int) -> int:
-        """Multiply-accumulates of its three convolutions over ``pixels`` pixels (count_macs)."""
-        return pixels * (self.channels + 9 + 9 * self.channels)
+        """Multiply-accumulates of its two convolutions over ``pixels`` pixels (count_macs)."""
+        return pixels * 9 * (1 + self.channels)
 
 
 class FastNet(nn.Module):
@@ -357,6 +356,11 @@ class FastNet(nn.Module):
             nn.init.zeros_(conv.bias)
 
     def forward(self, x):
+        """``x``: the network's ``in_ch`` channels, and with the filter the splat code as channel 3
+        (``data_channels``: RGB + code for an RGB net); an exported graph takes ``in_ch``."""
+        code = x[:, 3:4] if hasattr(self, "smooth") and x.shape[1] > 3 else None
+        if x.shape[1] != self.in_ch:  # the code the filter reads, beside an RGB net's input
+            x = x[:, : self.in_ch]
         h = F.relu(self.embed(self.down8(x)))
         h = _run_blocks(self.blocks, F.relu(self.head(h)))
         if hasattr(self, "coarse"):
@@ -371,9 +375,11 @@ class FastNet(nn.Module):
             return clamp01(y)
         if torch.onnx.is_in_onnx_export():
             return y  # the filter and the clip are the consumer's (the metadata's "filter": apply_filter)
+        if code is None:
+            raise ValueError("a fast net with the reconstruction filter takes the splat code as input channel 3")
         # the filter before the clip: the net can outweigh it where a loss asks for a sharp edge (past [0, 1]
         # beside a white background, say), so it costs sharpness only where steadiness is worth more
-        return clamp01(self.smooth(x, y))
+        return clamp01(self.smooth(code, y))
 
     def adopt(self, state: dict[str, torch.Tensor]) -> tuple[dict[str, torch.Tensor], int]:
         """``state`` of a fast net with fewer input channels or another MLP width, fitted to
@@ -428,7 +434,7 @@ def gaussian3(sigma: float) -> torch.Tensor:
     return (k / k.sum())[None, None]
 
 
-def filter_spec(model: nn.Module) -> dict[str, float] | None:
+def filter_spec(model: nn.Module) -> dict[str, Any] | None:
     """The model metadata's ``filter`` of a network: its reconstruction filter, which its exported
     graph leaves to the consumer; None when it has none."""
     smooth = getattr(model, "smooth", None)
@@ -436,13 +442,22 @@ def filter_spec(model: nn.Module) -> dict[str, float] | None:
 
 
 def apply_filter(spec: dict[str, Any] | None, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
-    """What a consumer does with an exported graph's output ``y`` for its input ``x``: the
-    reconstruction filter the metadata's ``filter`` names, then the clip to [0, 1] (the
-    viewer's composite pass does the same in GLSL: web/src/nn/pipeline.ts). Without a
-    filter the graph has clipped already and ``y`` is returned as it is."""
+    """What a consumer does with an exported graph's output ``y`` for the splat image ``x`` it was
+    fed from (``data_channels`` of them: the splat code as channel 3 where the filter reads it): the
+    reconstruction filter the metadata's ``filter`` names, then the clip to [0, 1] (the viewer's
+    composite pass does the same in GLSL: web/src/nn/pipeline.ts). Without a filter the graph has
+    clipped already and ``y`` is returned as it is."""
     if not spec:
         return y
-    return torch.clamp(Smooth.of_spec(spec, x.shape[1])(x, y), 0.0, 1.0)
+    if x.shape[1] < 4:
+        raise ValueError("the reconstruction filter reads the splat code: the input needs it as channel 3")
+    return torch.clamp(Smooth.of_spec(spec, y.shape[1])(x[:, 3:4], y), 0.0, 1.0)
+
+
+def data_channels(model: nn.Module) -> int:
+    """Channels of the splat image a network is run on in Python (model_meta.data_channels): its own
+    input channels, and the splat code (channel 3) where its filter reads coverage from it."""
+    return model_meta.data_channels({"input_channels": in_channels(model), "filter": filter_spec(model)})
 
 
 def in_channels(model: nn.Module) -> int:
@@ -502,7 +517,7 @@ def count_macs(model: nn.Module, height: int = 720, width: int = 720) -> int:
     try:
         with torch.no_grad():
             model.eval()
-            model(torch.zeros(1, in_channels(model), height, width))
+            model(torch.zeros(1, data_channels(model), height, width))
     finally:
         for h in handles:
             h.remove()

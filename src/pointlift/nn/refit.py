@@ -16,7 +16,7 @@ from typing import cast
 import torch
 from torch import nn
 
-from .arch import FastNet
+from .arch import FastNet, data_channels
 
 
 def refit_output(reference: FastNet, model: FastNet, inputs: Iterable[torch.Tensor], ridge: float = 1e-4) -> None:
@@ -34,7 +34,7 @@ def refit_output(reference: FastNet, model: FastNet, inputs: Iterable[torch.Tens
     try:
         with torch.no_grad():
             for x in inputs:
-                reference(x[:, :c_ref])
+                reference(x[:, : max(c_ref, data_channels(reference))])  # the code too if its filter reads it
                 model(x)
                 h = seen["h"].permute(0, 2, 3, 1).reshape(-1, n_in).double()
                 a = torch.cat([h, torch.ones(len(h), 1, dtype=h.dtype)], 1)

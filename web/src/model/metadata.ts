@@ -56,13 +56,13 @@ export interface ModelMetadata {
 
 /**
  * A model's reconstruction filter (metadata `filter`, model_meta.KEYS; nn.arch.Smooth): a 3×3
- * Gaussian of `sigma` px over the pixels the input covers, coverage = clamp(coverage_gain ·
- * (3 − r − g − b), 0, 1), then the clip. The graph's output is neither filtered nor clipped; the
- * composite pass applies both (pipeline.ts).
+ * Gaussian of `sigma` px over the pixels where the splat code (the splat image's alpha) is above 0,
+ * then the clip. The graph's output is neither filtered nor clipped; the composite pass applies
+ * both (pipeline.ts), reading the code from the splat image the crop came from.
  */
 export interface OutputFilter {
   sigma: number;
-  coverage_gain: number;
+  coverage: 'splat code';
 }
 
 /**
@@ -129,11 +129,24 @@ export function trainedPoints(inputPoints: Record<string, unknown> | undefined):
 export function outputFilterOf(meta: { filter?: unknown }): OutputFilter | null {
   const f = meta.filter;
   if (f === undefined || f === null) return null;
-  const ok = (v: unknown) => typeof v === 'number' && v > 0 && v < 1e6;
   const spec = f as Record<string, unknown>;
-  if (typeof f !== 'object' || Object.keys(spec).length !== 2 || !ok(spec.sigma) || !ok(spec.coverage_gain))
+  const sigma = spec?.sigma;
+  const ok =
+    typeof f === 'object' &&
+    Object.keys(spec).length === 2 &&
+    spec.coverage === 'splat code' &&
+    typeof sigma === 'number' &&
+    sigma > 0 &&
+    sigma < 1e6;
+  if (!ok)
     throw new OnnxError(
-      `model metadata pointlift.filter is ${JSON.stringify(f)}: it needs a positive sigma and coverage_gain`,
+      `model metadata pointlift.filter is ${JSON.stringify(f)}: it needs a positive sigma and coverage 'splat code'`,
     );
-  return { sigma: spec.sigma as number, coverage_gain: spec.coverage_gain as number };
+  return { sigma: sigma as number, coverage: 'splat code' };
+}
+
+/** Channels of the splat image a model is run on (model_meta.data_channels): its graph's input channels, and 4 where
+ * its filter reads the splat code (channel 3). */
+export function dataChannelsOf(meta: { input_channels?: unknown; layout?: unknown; filter?: unknown }): InputChannels {
+  return outputFilterOf(meta) ? 4 : inputChannelsOf(meta);
 }

@@ -58,9 +58,9 @@ interface AsyncSlot {
   /** finished output waiting for upload, then the uploaded tensor */
   pending: { data: Float32Array; c: number; h: number; w: number } | null;
   result: GlTensor | null;
-  /** with a reconstruction filter: the crops of the pending and of the shown result (their coverage) */
-  pendingInput: GlTensor | null;
-  resultInput: GlTensor | null;
+  /** with a reconstruction filter: the splat codes of the pending and of the shown result's crops (their coverage) */
+  pendingCode: GlTensor | null;
+  resultCode: GlTensor | null;
   ms: number;
 }
 
@@ -191,8 +191,10 @@ export class NnEnhancer implements Enhancer {
           this.passes.cropInto(src, rect, vp, bg, input);
           this.keepCrop(input, rect);
           const out = this.glEngine.run(input);
-          this.passes.compositeInto(outFbo, out, rect, vp, input);
+          const code = this.codeOf(src, rect, vp);
+          this.passes.compositeInto(outFbo, out, rect, vp, code ?? undefined);
           this.glEngine.pool.release(input);
+          if (code) this.glEngine.pool.release(code);
           shown = true;
         });
         this.timer.end(t, eye, this.msPerEye);
@@ -223,11 +225,11 @@ export class NnEnhancer implements Enhancer {
     const e = this.glEngine;
     let slot = this.slots.get(key);
     if (slot && (slot.rect.w !== rect.w || slot.rect.h !== rect.h) && !slot.busy) {
-      for (const t of [slot.result, slot.resultInput, slot.pendingInput]) if (t) e.pool.release(t);
+      for (const t of [slot.result, slot.resultCode, slot.pendingCode]) if (t) e.pool.release(t);
       slot = undefined;
     }
     if (!slot) {
-      slot = { rect, busy: false, pending: null, result: null, pendingInput: null, resultInput: null, ms: 0 };
+      slot = { rect, busy: false, pending: null, result: null, pendingCode: null, resultCode: null, ms: 0 };
       this.slots.set(key, slot);
     }
     if (!slot.busy) {
@@ -235,8 +237,8 @@ export class NnEnhancer implements Enhancer {
       this.passes.cropInto(src, rect, vp, bg, input);
       const data = e.read(input); // the cost of leaving WebGL
       this.keepCrop(input, rect, data);
-      const kept = this.passes.filter ? input : null; // its coverage filters the result
-      if (!kept) e.pool.release(input);
+      e.pool.release(input);
+      const kept = this.codeOf(src, rect, vp); // the coverage its result is filtered with
       slot.busy = true;
       const s = slot,
         t0 = performance.now();
@@ -244,7 +246,7 @@ export class NnEnhancer implements Enhancer {
         .then((y) => {
           // uploaded by the next process() call, inside the frame (the renderer's GL state is reset there)
           s.pending = y;
-          s.pendingInput = kept;
+          s.pendingCode = kept;
           s.ms = performance.now() - t0;
         })
         .catch((err: Error) => {
@@ -261,14 +263,22 @@ export class NnEnhancer implements Enhancer {
       const y = slot.pending;
       slot.pending = null;
       if (slot.result) e.pool.release(slot.result);
-      if (slot.resultInput) e.pool.release(slot.resultInput);
+      if (slot.resultCode) e.pool.release(slot.resultCode);
       slot.result = e.upload(y.data, y.c, y.h, y.w);
-      slot.resultInput = slot.pendingInput;
-      slot.pendingInput = null;
+      slot.resultCode = slot.pendingCode;
+      slot.pendingCode = null;
     }
     if (!slot.result) return false;
-    this.passes.compositeInto(outFbo, slot.result, slot.rect, vp, slot.resultInput ?? undefined);
+    this.passes.compositeInto(outFbo, slot.result, slot.rect, vp, slot.resultCode ?? undefined);
     return true;
+  }
+
+  /** With a reconstruction filter: the splat code of this crop (a 1-channel tensor to release), else null. */
+  private codeOf(src: WebGLTexture, rect: Rect, vp: Rect): GlTensor | null {
+    if (!this.passes.filter) return null;
+    const code = this.glEngine.pool.acquire(1, rect.h, rect.w, this.glEngine.maxSize);
+    this.passes.codeInto(src, rect, vp, code);
+    return code;
   }
 
   /** With captureCrop set: keep this crop tensor (`data` when already read back) in lastCrop. */

@@ -5,8 +5,9 @@
  * with the background: RGB for a 3-channel model, RGB + the splat code the splat
  * pass wrote into alpha for a 4-channel one, code 0 outside) and composite
  * (the output's first three channels → the output target, inside the crop ∩ viewport;
- * for a model with a reconstruction filter, filtered over the pixels its input covers
- * first, as nn.arch.apply_filter does: the graph leaves that to the viewer).
+ * for a model with a reconstruction filter, filtered first over the pixels where the crop's
+ * splat code shows a splat, as nn.arch.apply_filter does: the graph leaves that to the viewer;
+ * a code pass crops the code for it).
  */
 import type { OutputFilter } from '../model/metadata';
 import { VERTEX } from './gl/shaders';
@@ -180,6 +181,21 @@ void main() {
   o = inside ? texelFetch(u_src, s, 0) * vec4(1.0, 1.0, 1.0, u_code) : vec4(u_background, 0.0);
 }`;
 
+/** The splat code of a crop (the source's alpha; 0 outside the eye's viewport) into a 1-channel tensor. */
+const CODE_FS = `#version 300 es
+precision highp float;
+precision highp int;
+uniform highp sampler2D u_src;
+uniform ivec4 u_rect;
+uniform ivec4 u_view;
+layout(location = 0) out vec4 o;
+void main() {
+  ivec2 p = ivec2(gl_FragCoord.xy);
+  ivec2 s = ivec2(u_rect.x + p.x, u_rect.y + u_rect.w - 1 - p.y);
+  bool inside = s.x >= u_view.x && s.y >= u_view.y && s.x < u_view.x + u_view.z && s.y < u_view.y + u_view.w;
+  o = vec4(inside ? texelFetch(u_src, s, 0).a : 0.0, 0.0, 0.0, 0.0);
+}`;
+
 const COMPOSITE_FS = `#version 300 es
 precision highp float;
 precision highp int;
@@ -194,22 +210,20 @@ void main() {
 
 /**
  * The composite of a model with a reconstruction filter (metadata `filter`; nn.arch.Smooth, the one
- * definition): each pixel the input covers becomes the 3x3-Gaussian-weighted mean of the covered
- * pixels around it, taps clamped to the crop (torch's replicate padding), then the clip. Coverage is
- * the input's distance from the white background, clamp(gain · (3 − r − g − b), 0, 1).
+ * definition): each covered pixel becomes the 3x3-Gaussian-weighted mean of the covered pixels around
+ * it, taps clamped to the crop (torch's replicate padding), then the clip. Covered: the crop's splat
+ * code is above 0.
  */
 const COMPOSITE_FILTER_FS = `#version 300 es
 precision highp float;
 precision highp int;
 uniform highp sampler2D u_net;
-uniform highp sampler2D u_in;   // the crop the network was fed
+uniform highp sampler2D u_code; // the splat code of the crop the network was fed (CODE_FS)
 uniform ivec4 u_rect;
 uniform vec3 u_taps;            // the normalised kernel's centre, edge and corner weights
-uniform float u_gain;
 layout(location = 0) out vec4 o;
 float cover(ivec2 q) {
-  vec3 v = texelFetch(u_in, q, 0).rgb;
-  return clamp(u_gain * (3.0 - v.r - v.g - v.b), 0.0, 1.0);
+  return texelFetch(u_code, q, 0).r > 0.0 ? 1.0 : 0.0;
 }
 void main() {
   ivec2 p = ivec2(gl_FragCoord.xy);
@@ -253,6 +267,7 @@ interface Prog {
 export class CropPasses {
   private vao: WebGLVertexArrayObject;
   private crop: Prog;
+  private code: Prog;
   private composite: Prog;
   private copyP: Prog;
 
@@ -263,8 +278,9 @@ export class CropPasses {
   ) {
     this.vao = gl.createVertexArray()!;
     this.crop = this.link(CROP_FS, ['u_src', 'u_rect', 'u_view', 'u_background', 'u_code']);
+    this.code = this.link(CODE_FS, ['u_src', 'u_rect', 'u_view']);
     this.composite = filter
-      ? this.link(COMPOSITE_FILTER_FS, ['u_net', 'u_in', 'u_rect', 'u_taps', 'u_gain'])
+      ? this.link(COMPOSITE_FILTER_FS, ['u_net', 'u_code', 'u_rect', 'u_taps'])
       : this.link(COMPOSITE_FS, ['u_net', 'u_rect']);
     this.copyP = this.link(COPY_FS, ['u_src']);
   }
@@ -314,23 +330,34 @@ export class CropPasses {
    * a 4-channel `dst` the splat code (`src`'s alpha: shaders/splat.frag) as channel 3.
    */
   cropInto(src: WebGLTexture, rect: Rect, view: Rect, background: [number, number, number], dst: GlTensor): void {
-    const gl = this.gl,
-      p = this.crop;
+    const p = this.beginCrop(this.crop, src, rect, view, dst);
+    this.gl.uniform3f(p.loc.u_background, ...background);
+    this.gl.uniform1f(p.loc.u_code, cropHasCode(dst.c) ? 1 : 0);
+    this.end();
+  }
+
+  /** The splat code (`src`'s alpha) of the crop `rect` (clipped to `view`: 0 outside) into `dst`, a 1-channel tensor of rect's size. */
+  codeInto(src: WebGLTexture, rect: Rect, view: Rect, dst: GlTensor): void {
+    this.beginCrop(this.code, src, rect, view, dst);
+    this.end();
+  }
+
+  /** A pass of `p` from the crop `rect` of `src` (clipped to `view`) into the tensor `dst`. */
+  private beginCrop(p: Prog, src: WebGLTexture, rect: Rect, view: Rect, dst: GlTensor): Prog {
+    const gl = this.gl;
     this.begin(dst.fbo, { x: 0, y: 0, w: dst.texW, h: dst.texH }, p);
     gl.bindTexture(gl.TEXTURE_2D, src);
     gl.uniform1i(p.loc.u_src, 0);
     gl.uniform4i(p.loc.u_rect, rect.x, rect.y, rect.w, rect.h);
     gl.uniform4i(p.loc.u_view, view.x, view.y, view.w, view.h);
-    gl.uniform3f(p.loc.u_background, ...background);
-    gl.uniform1f(p.loc.u_code, cropHasCode(dst.c) ? 1 : 0);
-    this.end();
+    return p;
   }
 
   /**
    * The network output `net` (3+ channels: the image is the first three, of the first group) into `fbo`
-   * over `rect` ∩ `view`; with a filter, `input` is the crop `net` was computed from (its coverage).
+   * over `rect` ∩ `view`; with a filter, `code` is the splat code of the crop `net` was computed from (codeInto).
    */
-  compositeInto(fbo: WebGLFramebuffer | null, net: GlTensor, rect: Rect, view: Rect, input?: GlTensor): void {
+  compositeInto(fbo: WebGLFramebuffer | null, net: GlTensor, rect: Rect, view: Rect, code?: GlTensor): void {
     const clip = intersect(rect, view);
     if (!clip) return;
     const gl = this.gl,
@@ -340,12 +367,11 @@ export class CropPasses {
     gl.uniform1i(p.loc.u_net, 0);
     gl.uniform4i(p.loc.u_rect, rect.x, rect.y, rect.w, rect.h);
     if (this.filter) {
-      if (!input) throw new Error('a model with a reconstruction filter composites with the crop it was fed');
+      if (!code) throw new Error("a model with a reconstruction filter composites with its crop's splat code");
       gl.activeTexture(gl.TEXTURE1);
-      gl.bindTexture(gl.TEXTURE_2D, input.tex);
-      gl.uniform1i(p.loc.u_in, 1);
+      gl.bindTexture(gl.TEXTURE_2D, code.tex);
+      gl.uniform1i(p.loc.u_code, 1);
       gl.uniform3f(p.loc.u_taps, ...gaussianTaps(this.filter.sigma));
-      gl.uniform1f(p.loc.u_gain, this.filter.coverage_gain);
       gl.activeTexture(gl.TEXTURE0);
     }
     this.end();
@@ -363,7 +389,7 @@ export class CropPasses {
 
   dispose(): void {
     const gl = this.gl;
-    for (const p of [this.crop, this.composite, this.copyP]) gl.deleteProgram(p.prog);
+    for (const p of [this.crop, this.code, this.composite, this.copyP]) gl.deleteProgram(p.prog);
     gl.deleteVertexArray(this.vao);
   }
 }

@@ -6,7 +6,13 @@
  * of onnxruntime's). Used by nn-engines.e2e.test.ts
  * and bench/web_nn.py through `window.nnTest`.
  */
-import { type OutputFilter, inputChannelsOf, outputFilterOf, readMetadata } from '../../src/model/metadata';
+import {
+  type OutputFilter,
+  dataChannelsOf,
+  inputChannelsOf,
+  outputFilterOf,
+  readMetadata,
+} from '../../src/model/metadata';
 import { GlEngine } from '../../src/nn/gl/engine';
 import type { GlTensor } from '../../src/nn/gl/tensor';
 import { decodeModel } from '../../src/nn/onnx';
@@ -39,15 +45,15 @@ function context(): WebGL2RenderingContext {
 }
 
 /**
- * What the viewer shows of the network output `y` for the input `x` (textures of an engine's pool)
- * when the model has a reconstruction filter: the composite pass into a 3-channel tensor, read back
- * in image row order (the composite writes GL rows, bottom-up).
+ * What the viewer shows of the network output `y` (a texture of an engine's pool) for a crop whose
+ * splat code is `code` (1 channel) when the model has a reconstruction filter: the composite pass into
+ * a 3-channel tensor, read back in image row order (the composite writes GL rows, bottom-up).
  */
-function composited(e: GlEngine, passes: CropPasses, x: GlTensor, y: GlTensor): Float32Array {
-  const { h, w } = x;
+function composited(e: GlEngine, passes: CropPasses, code: GlTensor, y: GlTensor): Float32Array {
+  const { h, w } = code;
   const out = e.pool.acquire(3, h, w, e.maxSize);
   const rect = { x: 0, y: 0, w, h };
-  passes.compositeInto(out.fbo, y, rect, rect, x);
+  passes.compositeInto(out.fbo, y, rect, rect, code);
   const flipped = e.read(out); // readPixels waits for the GPU
   e.pool.release(out);
   const img = new Float32Array(flipped.length);
@@ -65,22 +71,32 @@ async function makeRunner(
   w: number,
   profile = false,
   filter: OutputFilter | null = null,
+  inputChannels = c,
 ): Promise<Runner> {
   const passes = filter ? new CropPasses(context(), filter) : null;
+  // a model with a filter is fed RGB + its splat code (model_meta.data_channels): the network the first
+  // `net` channels, the composite the code (channel 3), uploaded once per input, untimed as in the viewer
+  const net = filter ? inputChannels : c;
+  const planes = (x: Float32Array) => x.subarray(0, net * h * w);
+  let coded: { x: Float32Array; t: GlTensor } | null = null;
+  const codeOf = (e: GlEngine, x: Float32Array) => {
+    if (coded?.x !== x) coded = { x, t: e.upload(x.subarray(3 * h * w, 4 * h * w), 1, h, w) };
+    return coded.t;
+  };
   if (engine.startsWith('gl')) {
     const e = new GlEngine(context(), decodeModel(model), {
       precision: engine === 'gl16' ? 'float16' : 'float32',
       weights: engine === 'gl-ubo' ? 'uniform' : 'texture',
       profile,
-      inputChannels: c,
+      inputChannels: net,
     });
     e.prepare(h, w);
     return {
       kind: e.kind,
       async run(x) {
-        const t = e.upload(x, c, h, w);
+        const t = e.upload(planes(x), net, h, w);
         const y = e.run(t);
-        const out = passes ? composited(e, passes, t, y) : e.read(y); // readPixels waits for the GPU
+        const out = passes ? composited(e, passes, codeOf(e, x), y) : e.read(y); // readPixels waits for the GPU
         e.pool.release(t);
         return out;
       },
@@ -94,20 +110,17 @@ async function makeRunner(
   const e = await OrtEngine.create(model, {
     backend: engine === 'ort-webgpu' ? 'webgpu' : 'wasm',
     warmup: null,
-    inputChannels: c,
+    inputChannels: net,
   });
-  // with a filter, the viewer uploads the result and composites it with the crop, a texture already
-  // (uploaded here once per input, untimed)
-  const textures = passes ? new GlEngine(context(), decodeModel(model), { inputChannels: c }) : null;
-  let crop: { x: Float32Array; t: GlTensor } | null = null;
+  // with a filter, the viewer uploads the result and composites it with the crop's code, a texture already
+  const textures = passes ? new GlEngine(context(), decodeModel(model), { inputChannels: net }) : null;
   return {
     kind: e.kind,
     async run(x) {
-      const y = await e.run(x, h, w);
+      const y = await e.run(planes(x), h, w);
       if (!passes || !textures) return y.data;
-      if (crop?.x !== x) crop = { x, t: textures.upload(x, c, h, w) };
       const ty = textures.upload(y.data, y.c, h, w);
-      const out = composited(textures, passes, crop.t, ty);
+      const out = composited(textures, passes, codeOf(textures, x), ty);
       textures.pool.release(ty);
       return out;
     },
@@ -135,11 +148,11 @@ async function runCase(
 ): Promise<Record<string, unknown>> {
   const model = await fetchBytes(modelUrl);
   const meta = readMetadata(model);
-  const [, c] = inputUrl ? shape : [1, inputChannelsOf(meta)];
+  const [, c] = inputUrl ? shape : [1, dataChannelsOf(meta)];
   const [, , h, w] = shape;
   const x = inputUrl ? f32(await fetchBytes(inputUrl)) : new Float32Array(c * h * w).fill(0.5);
   const t0 = performance.now();
-  const runner = await makeRunner(engine, model, c, h, w, profile, outputFilterOf(meta));
+  const runner = await makeRunner(engine, model, c, h, w, profile, outputFilterOf(meta), inputChannelsOf(meta));
   let y = await runner.run(x); // first run: compiles shaders / kernels
   const loadMs = performance.now() - t0;
   const times: number[] = [];

@@ -334,7 +334,7 @@ describe('a model with a reconstruction filter', () => {
         const filter = await v.page.evaluate(
           () => (window.pointlift.viewer.getEnhancer() as unknown as { filter: unknown } | null)?.filter,
         );
-        expect(filter, engine).toEqual({ sigma: 1, coverage_gain: 50 });
+        expect(filter, engine).toEqual({ sigma: 1, coverage: 'splat code' });
         await v.page.evaluate((c) => window.pointlift.setCamera(c), CAMERA);
         await v.page.evaluate(() => window.pointlift.setEnhancement(false));
         off = await v.pixels();

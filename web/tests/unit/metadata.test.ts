@@ -4,6 +4,7 @@ import {
   INT_KEYS,
   LAYOUTS,
   OnnxError,
+  dataChannelsOf,
   inputChannelsOf,
   outputFilterOf,
   readMetadata,
@@ -88,11 +89,20 @@ describe('model metadata', () => {
   });
 
   it('reads the reconstruction filter (JSON), none when absent, and refuses one it cannot apply', () => {
-    const spec = { sigma: 1, coverage_gain: 50 };
+    const spec = { sigma: 1, coverage: 'splat code' };
     const meta = readMetadata(withMetadata({ 'pointlift.filter': JSON.stringify(spec) }));
     expect(outputFilterOf(meta)).toEqual(spec);
-    expect(outputFilterOf(readMetadata(withMetadata({})))).toBeNull();
-    for (const bad of [{ sigma: 0, coverage_gain: 50 }, { sigma: 1 }, { sigma: '1', coverage_gain: 50 }, 7]) {
+    expect(dataChannelsOf(meta)).toBe(4); // the graph's RGB and the splat code the filter reads
+    const plain = readMetadata(withMetadata({}));
+    expect(outputFilterOf(plain)).toBeNull();
+    expect(dataChannelsOf(plain)).toBe(3);
+    for (const bad of [
+      { sigma: 0, coverage: 'splat code' },
+      { sigma: 1 },
+      { sigma: '1', coverage: 'splat code' },
+      { sigma: 1, coverage: 'colour' },
+      7,
+    ]) {
       expect(() => outputFilterOf({ filter: bad }), JSON.stringify(bad)).toThrow(/pointlift\.filter .*positive sigma/);
     }
   });
