@@ -6,10 +6,10 @@ pixels the edge is: on a walking person the default model without the filter cha
 to frame almost as much as its input (walk flicker 0.96 / 0.95 at 1 / 2 m), most of it on stripes
 and seams inside the body. A fixed 3x3 Gaussian before the net's clip, over the pixels the splats
 cover only (a normalised convolution: no white background bleeds into the outline, which a plain
-blur did and which cost stereo at 6 m, 0.975 -> 1.10 of the input's at σ 0.5), trades a little
-sharpness for steadiness. Here a model's weights (POINTLIFT_SMOOTH_BASE, default the shipped model) run
-with the filter at each SIGMA, untrained (what the filter alone does), beside any trained models
-given, all scored by `pointlift eval` (onnxruntime) on the test people of
+blur did and which cost stereo at 6 m, 0.975 -> 1.10 of the input's at σ 0.5; covered: the splat
+code above 0, so white cloth is filtered too), trades a little sharpness for steadiness. Here a
+model's weights (POINTLIFT_SMOOTH_BASE, default the shipped model) run with the filter at each
+SIGMA, not retrained (what the filter alone does), beside any trained models given, all scored by `pointlift eval` (onnxruntime) on the test people of
 scripts/train_default.sh: ST-LPIPS and 1-SSIM per density, flicker on an orbit (0.5 degrees a
 frame) and on a walking person seen by a still camera at 72 Hz, and stereo (eyes 63 mm apart),
 each model / raw input.
@@ -112,7 +112,8 @@ def run() -> dict:
             "raw input (below 1: better than the input)",
             "ST-LPIPS and 1-SSIM per input density; orbit / walk: flicker twarp(output) / twarp(input) per depth "
             "(orbit 0.5° a frame, walk: a still camera at 72 Hz); stereo: the same form between eyes 63 mm apart",
-            "untrained rows: the filter alone on BASE's MLP (hidden 64 is 0.84 GMAC with the filter; a trained default "
-            "narrows it to 58 for the 0.80 budget); a model trained with it learns to sharpen where the losses ask",
+            f"rows: {BASE.parent.name}/{BASE.name}'s weights and MLP with the filter at each σ (0: none), not retrained: "
+            "what the filter alone does to the model (a model trained with it learns to sharpen where the losses ask); "
+            "coverage: the pixels whose splat code is above 0",
         ],
     }

@@ -63,7 +63,9 @@ describe('decodeModel on Python-written models', () => {
       expect(params, c.name).toBe(c.params);
       const input = m.graph.inputs.find((i) => !m.graph.initializers.has(i.name))!;
       expect(input.shape?.length).toBe(4);
-      expect(input.shape?.[1], c.name).toBe(c.inputShape[1]);
+      // the graph's channels: the metadata's input_channels (a filter model is fed its splat code beside them)
+      const channels = c.metadata['pointlift.input_channels'];
+      expect(input.shape?.[1], c.name).toBe(channels ? Number(channels) : c.inputShape[1]);
     }
   });
 
