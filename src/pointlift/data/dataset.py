@@ -38,7 +38,10 @@ def _read_png(path: str | os.PathLike[str], mode: str, what: str) -> np.ndarray:
     try:
         with Image.open(path) as im:
             if mode == "RGBA" and not (im.mode in ("RGBA", "LA") or "transparency" in im.info):
-                raise fail(path, "has no alpha, the splat code a 4-channel model reads (regenerate the dataset)")
+                raise fail(
+                    path,
+                    "has no alpha, the splat code the model reads (as input or as its filter's coverage; regenerate the dataset)",
+                )
             return np.array(im.convert(mode), dtype=np.uint8)
     except (OSError, ValueError) as exc:
         raise fail(path, f"cannot read {what} ({exc})") from None
