@@ -13,7 +13,7 @@ import numpy as np
 import torch
 
 from pointlift.export import export_model
-from pointlift.nn.arch import FILTER_DESIGN, build, count_macs, count_params, in_channels, rgb_of
+from pointlift.nn.arch import FILTER_DESIGN, build, count_macs, count_params, data_channels, in_channels, rgb_of
 from pointlift.nn.losses import Loss
 
 SIZE = 720
@@ -59,8 +59,9 @@ def run() -> dict:
     torch.manual_seed(0)
     nets = {a: build(arch, **kw).eval() for a, (arch, kw) in designs.items()}
     x4 = np.random.default_rng(0).random((1, 4, SIZE, SIZE), dtype=np.float32)
-    xs = {a: np.ascontiguousarray(x4[:, : in_channels(nets[a])]) for a in archs}  # each net's own input channels
-    xts = {a: torch.from_numpy(np.ascontiguousarray(xs[a])) for a in archs}
+    xs = {a: np.ascontiguousarray(x4[:, : in_channels(nets[a])]) for a in archs}  # each graph's own input channels
+    # torch runs the whole model: with the filter, on the splat code too (data_channels)
+    xts = {a: torch.from_numpy(np.ascontiguousarray(x4[:, : data_channels(nets[a])])) for a in archs}
     sessions, spinning = {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         for i, a in enumerate(archs):
@@ -94,7 +95,7 @@ def run() -> dict:
     for a, (arch, kw) in designs.items():
         net = build(arch, **kw).train()
         opt = torch.optim.Adam(net.parameters(), 1e-3)
-        xa = xb[:, : in_channels(net)]
+        xa = xb[:, : data_channels(net)]
 
         def step():
             loss, _ = loss_fn(rgb_of(net(xa)), yb)

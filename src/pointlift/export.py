@@ -198,6 +198,7 @@ def export_model(
         "input_channels": in_channels(model),
         **meta,
     }
+    full.pop("filter", None)  # the graph's contract: the model's own filter or none, whatever ``meta`` carried
     if filter_spec(model):
         full["filter"] = filter_spec(model)
     write_metadata(proto, full)
