@@ -143,6 +143,9 @@ def test_fast_reconstruction_filter_blurs_only_what_the_splats_cover(tmp_path):
     assert apply_filter(None, x, raw) is raw  # a model without a filter: its graph's output is the image
     with pytest.raises(ValueError, match="splat code"):
         apply_filter(info["filter"], x[:, :3], raw)
+    # the filter is the model's: metadata carried over from this model onto a net without one names none
+    plain = export_model(build("fast", hidden=58), tmp_path / "p.onnx", {**meta, "filter": info["filter"]})
+    assert "filter" not in plain and data_channels_of(plain) == 3
 
 
 def test_refit_starts_a_narrower_mlp_where_the_wider_one_was():
