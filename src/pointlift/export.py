@@ -199,8 +199,9 @@ def export_model(
         **meta,
     }
     full.pop("filter", None)  # the graph's contract: the model's own filter or none, whatever ``meta`` carried
-    if filter_spec(model):
-        full["filter"] = filter_spec(model)
+    spec = filter_spec(model)
+    if spec:
+        full["filter"] = spec
     write_metadata(proto, full)
     with atomic_path(out) as tmp:
         onnx.save(proto, str(tmp))

@@ -41,6 +41,8 @@ LAYOUTS = {3: "NCHW float32 RGB [0,1]", 4: "NCHW float32 RGBA [0,1], A = splat c
 1 at the point, falling to SplatParams' CODE_EDGE at the splat's edge, 0 where no splat is);
 the output's first three channels are the image (RGB [0,1]), any others are ignored. A model
 without ``input_channels`` (older files) takes RGB."""
+FILTER_COVERAGE = "splat code"
+"""What a ``filter``'s coverage is read from: the splat code (LAYOUTS[4]'s A) above 0, the one kind there is."""
 JSON_KEYS = {"pointlift.splat", "pointlift.input_points", "pointlift.eval", "pointlift.training", "pointlift.filter"}
 
 
@@ -144,7 +146,7 @@ def validate_model(path: str | os.PathLike) -> dict:
 
 def _good_filter(spec: object) -> bool:
     """A ``filter`` the viewer and nn.arch.apply_filter can apply: a positive, finite sigma, coverage from the splat code."""
-    if not isinstance(spec, dict) or set(spec) != {"sigma", "coverage"} or spec["coverage"] != "splat code":
+    if not isinstance(spec, dict) or set(spec) != {"sigma", "coverage"} or spec["coverage"] != FILTER_COVERAGE:
         return False
     sigma = spec["sigma"]
     return isinstance(sigma, (int, float)) and not isinstance(sigma, bool) and 0 < sigma < 1e6

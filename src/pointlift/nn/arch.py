@@ -274,7 +274,6 @@ class Smooth(nn.Module):
     Nothing here is trained, and the weights are the design's (buffers that no file overrides): the
     net learns to sharpen before the filter where its losses ask."""
 
-    COVERAGE = "splat code"  # what the model metadata's filter says its coverage is read from
     kernel: torch.Tensor
 
     def __init__(self, channels: int, sigma: float):
@@ -284,17 +283,19 @@ class Smooth(nn.Module):
 
     def spec(self) -> dict[str, Any]:
         """The filter as the model metadata's ``filter`` states it (model_meta.KEYS)."""
-        return {"sigma": self.sigma, "coverage": self.COVERAGE}
+        return {"sigma": self.sigma, "coverage": model_meta.FILTER_COVERAGE}
 
     @classmethod
     def of_spec(cls, spec: dict[str, Any], channels: int) -> Smooth:
         """The filter a model metadata's ``filter`` names (validated by model_meta.validate_model)."""
         return cls(channels, float(spec["sigma"]))
 
-    def forward(self, code: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
-        """``y`` (the net's image) filtered over the pixels where ``code`` (N, 1, H, W: the splat code
-        of its input) shows a splat."""
-        c = (code > 0).to(y.dtype)
+    def forward(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+        """``y`` (the net's image) filtered over the pixels where the splat code of ``x`` (the splat
+        image it came from, ``data_channels`` of them: the code is channel 3) shows a splat."""
+        if x.shape[1] < 4:
+            raise ValueError("the reconstruction filter reads the splat code: the input needs it as channel 3")
+        c = (x[:, 3:4] > 0).to(y.dtype)
         pad = (1, 1, 1, 1)
         weight = F.conv2d(F.pad(c, pad, mode="replicate"), self.kernel)
         kernel = self.kernel.expand(y.shape[1], 1, 3, 3)
@@ -358,7 +359,7 @@ class FastNet(nn.Module):
     def forward(self, x):
         """``x``: the network's ``in_ch`` channels, and with the filter the splat code as channel 3
         (``data_channels``: RGB + code for an RGB net); an exported graph takes ``in_ch``."""
-        code = x[:, 3:4] if hasattr(self, "smooth") and x.shape[1] > 3 else None
+        data = x
         if x.shape[1] != self.in_ch:  # the code the filter reads, beside an RGB net's input
             x = x[:, : self.in_ch]
         h = F.relu(self.embed(self.down8(x)))
@@ -375,11 +376,9 @@ class FastNet(nn.Module):
             return clamp01(y)
         if torch.onnx.is_in_onnx_export():
             return y  # the filter and the clip are the consumer's (the metadata's "filter": apply_filter)
-        if code is None:
-            raise ValueError("a fast net with the reconstruction filter takes the splat code as input channel 3")
         # the filter before the clip: the net can outweigh it where a loss asks for a sharp edge (past [0, 1]
         # beside a white background, say), so it costs sharpness only where steadiness is worth more
-        return clamp01(self.smooth(code, y))
+        return clamp01(self.smooth(data, y))
 
     def adopt(self, state: dict[str, torch.Tensor]) -> tuple[dict[str, torch.Tensor], int]:
         """``state`` of a fast net with fewer input channels or another MLP width, fitted to
@@ -449,9 +448,7 @@ def apply_filter(spec: dict[str, Any] | None, x: torch.Tensor, y: torch.Tensor) 
     clipped already and ``y`` is returned as it is."""
     if not spec:
         return y
-    if x.shape[1] < 4:
-        raise ValueError("the reconstruction filter reads the splat code: the input needs it as channel 3")
-    return torch.clamp(Smooth.of_spec(spec, y.shape[1])(x[:, 3:4], y), 0.0, 1.0)
+    return torch.clamp(Smooth.of_spec(spec, y.shape[1])(x, y), 0.0, 1.0)
 
 
 def data_channels(model: nn.Module) -> int:
