@@ -28,7 +28,7 @@ from pointlift.nn.arch import (
 )
 
 # the README lists the same ops (the fast net in the browser engine: one shader pass each)
-ALLOWED_FAST_OPS = {"Conv", "Relu", "Clip", "Add", "Concat", "DepthToSpace", "SpaceToDepth"}
+ALLOWED_FAST_OPS = {"Conv", "Relu", "Clip", "Add", "DepthToSpace", "SpaceToDepth"}
 
 
 @pytest.mark.parametrize("arch", ["paper", "fast"])
@@ -131,7 +131,7 @@ def test_fast_reconstruction_filter_blurs_only_what_the_splats_cover(tmp_path):
     graph = onnx.load(str(tmp_path / "s.onnx")).graph
     # the graph takes RGB and ends before the filter and the clip: its metadata names them for the
     # consumer, and parity is onnxruntime's output through apply_filter against torch
-    assert {n.op_type for n in graph.node} == ALLOWED_FAST_OPS - {"Clip"} and info["parity"] < 1e-4
+    assert {n.op_type for n in graph.node} == ALLOWED_FAST_OPS - {"Clip", "SpaceToDepth"} and info["parity"] < 1e-4
     assert info["filter"] == {"sigma": 1.0, "coverage": "splat code"} and info["input_channels"] == 3
     assert data_channels_of(info) == 4
     sess = ort.InferenceSession(str(tmp_path / "s.onnx"), providers=["CPUExecutionProvider"])
@@ -207,11 +207,11 @@ def test_fast_with_the_splat_code_starts_as_the_rgb_model_it_adopts(tmp_path):
     with torch.no_grad():
         want = rgb(x)
         y = same(torch.cat([x, code], 1))
-        assert fitted == 5 and y.shape == (1, 4, 64, 96)
+        assert fitted == 6 and y.shape == (1, 4, 64, 96)
         assert torch.allclose(rgb_of(y), want, atol=1e-6) and torch.allclose(y[:, 3:], code)
         err = (rgb_of(narrow(torch.cat([x, code], 1))) - want).abs().mean()
         assert 0 < err < (x - want).abs().mean()  # close to the adopted model, not to its input
-        same.embed.weight[:, 3::4].normal_()  # once the code's weights have learnt something, it is read
+        same.embed.weight[:, 3].normal_()  # once the code's weights have learnt something, it is read
         assert not torch.allclose(rgb_of(same(torch.cat([x, code], 1))), want, atol=1e-3)
     assert same.adopt(same.state_dict())[1] == 0  # its own design: nothing to fit
     assert count_macs(narrow, 720, 720) <= 0.8e9 < count_macs(same, 720, 720)
@@ -258,9 +258,59 @@ def test_fast_onnx_uses_only_shader_ops(tmp_path, opset, coarse):
     info = export_model(build("fast", coarse=coarse), tmp_path / "f.onnx", meta, opset=opset)
     ops = collections.Counter(n.op_type for n in onnx.load(str(tmp_path / "f.onnx")).graph.node)
     assert set(ops) <= ALLOWED_FAST_OPS, ops
-    layout = 3 if coarse else 2  # by 8 and 4 (and 2 into the 1/16 branch); 2 and 4 back (and 2 out of it)
-    assert ops["SpaceToDepth"] == layout and ops["DepthToSpace"] == layout
+    # the input is read by strided convs (embed, cells), not laid out: space-to-depth only into the 1/16
+    # branch; depth-to-space by 2 and 4 (and 2 out of the 1/16 branch)
+    assert ops["SpaceToDepth"] == (1 if coarse else 0) and ops["DepthToSpace"] == (3 if coarse else 2)
     assert info["parity"] < 1e-4
+
+
+def _fast_by_definition(net, old, x):
+    """FastNet's forward as its docstring defines it, every layout op spelled out, on weights ``old`` of
+    the earlier layout (the patch embedding a 1x1 conv over space-to-depth by 8; the MLP's first layer
+    a 1x1 conv over the context concatenated with space-to-depth by 4), ``net``'s for the rest; the
+    delta added in the space-to-depth layout, then one depth-to-space by 4."""
+    import torch.nn.functional as F
+
+    from pointlift.nn.arch import _run_blocks, clamp01
+
+    h = F.relu(F.conv2d(space_to_depth(x, 8), old["embed.weight"], old["embed.bias"]))
+    h = _run_blocks(net.blocks, F.relu(net.head(h)))
+    if hasattr(net, "coarse"):
+        c = _run_blocks(net.coarse, F.relu(net.coarse_in(space_to_depth(h, 2))))
+        h = F.relu(h + depth_to_space(net.coarse_out(c), 2))
+    h = F.relu(depth_to_space(net.up2(h), 2))
+    x4 = space_to_depth(x, 4)
+    h = F.relu(F.conv2d(torch.cat([h, x4], dim=1), old["mix.weight"], old["mix.bias"]))
+    return clamp01(depth_to_space(x4 + net.out(h), 4))
+
+
+@pytest.mark.parametrize("design", [{}, {"in_ch": 4, "hidden": 44}, {"coarse": 2, "blocks": 1}])
+def test_fast_strided_convs_compute_the_layout_definition(design):
+    """The fast path (an 8x8 and a 4x4 conv of stride 8 and 4 reading the image) against the plain
+    definition (space-to-depth + 1x1 convs + concat) on weights of the earlier layout, which
+    upgrade_state turns into this one (and load_state_dict does for a file of it): every tap must
+    land on its space-to-depth channel, so a transposed kernel or a swapped dy / dx fails."""
+    from pointlift.nn.arch import upgrade_state
+
+    torch.manual_seed(3)
+    net = build("fast", **design).eval()
+    for p in net.parameters():
+        p.data.add_(0.05 * torch.randn_like(p))
+    c, width, hidden = net.in_ch, net.embed.out_channels, net.mix.out_channels
+    old = {k: v for k, v in net.state_dict().items() if not k.startswith("cells.")}
+    old["embed.weight"] = 0.05 * torch.randn(width, 64 * c, 1, 1)
+    old["mix.weight"] = 0.1 * torch.randn(hidden, net.mix.in_channels + 16 * c, 1, 1)
+    x = torch.rand(2, c, 32, 48)
+    with torch.no_grad():
+        ref = _fast_by_definition(net, old, x)
+        net.load_state_dict(upgrade_state(old))
+        fast = net(x)
+        assert (fast - x).abs().max() > 0.05  # the delta is far from zero: the test can see a wrong one
+        torch.testing.assert_close(fast, ref, atol=2e-6, rtol=0)
+        net.load_state_dict(old)  # a checkpoint of the earlier layout loads as it is
+        torch.testing.assert_close(net(x), ref, atol=2e-6, rtol=0)
+    state = net.state_dict()
+    assert upgrade_state(state) is state and set(upgrade_state(old)) == set(state)  # this layout stays as it is
 
 
 def test_paper_exports_at_opset_9(tmp_path):

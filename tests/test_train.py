@@ -312,7 +312,7 @@ def test_splat_code_design_trains_from_an_rgb_run(data, tmp_path, capsys):
     four = [*base, "--arch-kwargs", '{"in_ch": 4, "hidden": 44}', "--init", str(tmp_path / "rgb/last.pt")]
     assert cli([*four, str(code_data), "--out", str(tmp_path / "c4")]) == 0
     record = json.loads((tmp_path / "c4/run.json").read_text())["init"]
-    assert "5 of them fitted" in record and "refitted by least squares" in record  # 64 units narrowed to 44
+    assert "6 of them fitted" in record and "refitted by least squares" in record  # 64 units narrowed to 44
     assert cli(["export", str(tmp_path / "c4"), "--out", str(tmp_path / "c4.onnx")]) == 0
     assert read_metadata(tmp_path / "c4.onnx")["input_channels"] == 4
     capsys.readouterr()
@@ -336,7 +336,7 @@ def test_init_from_an_earlier_design_loads_the_shared_layers(data, tmp_path, cap
     net = build("fast", blocks=1, coarse=3)
     assert (
         init_weights(tmp_path / "old/last.pt", net, "fast")
-        == "last.pt (fast, 14 tensors; 16 new ones fresh; 4 of the file unused)"
+        == "last.pt (fast, 15 tensors; 16 new ones fresh; 4 of the file unused)"
     )
     own = net.state_dict()
     assert [k for k in old if k in own and not torch.equal(old[k], own[k])] == []

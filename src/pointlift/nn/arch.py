@@ -13,14 +13,17 @@ are multiples of ``STRIDES[arch]``:
   (1x1 patch embedding, a 3x3 conv, two residual blocks); an ICNR-initialised
   3x3 conv + depth-to-space by 2 brings the context to 1/4, where a two-layer
   1x1 MLP sees it together with its 4x4 cell's own 48 input values (space-to-
-  depth by 4) and predicts a delta for those 48 values. The delta is added in
-  that layout and one depth-to-space by 4 gives the image: nothing but layout
-  ops and the final clip touches full resolution, which is where an earlier
+  depth by 4) and predicts a delta for those 48 values; one depth-to-space by
+  4 lays the delta out as an image, added to the input. The two space-to-
+  depths are never materialised: a 1x1 conv over a space-to-depth by b is a
+  bxb conv of stride b over the image (``embed``, and ``cells``, the MLP's
+  weights on the cell's own values), so only those two convs, one layout op,
+  the add and the final clip touch full resolution, which is where an earlier
   per-pixel full-resolution head spent 60 % of the time in onnxruntime.
   Output = ``clip(input + delta, 0, 1)`` with the last conv zero-initialised,
   so an untrained net is exactly the identity. No normalisation layers; the
-  ONNX graph uses only Conv, Relu, Add, Concat, SpaceToDepth, DepthToSpace and
-  Clip, all of which a WebGL2 shader engine runs.
+  ONNX graph uses only Conv, Relu, Add, DepthToSpace and Clip (SpaceToDepth
+  with the coarse branch), all of which a WebGL2 shader engine runs.
   Optional coarse branch (``coarse=N``, e.g. ``blocks=1, coarse=3``: 0.78
   GMAC, ~124 k parameters, stride 16): space-to-depth by 2 of the 1/8 map, N
   residual blocks at 1/16, a 1x1 conv + depth-to-space back, added to the 1/8
@@ -303,15 +306,12 @@ class Smooth(nn.Module):
         # weight >= the centre tap where c = 1; the 1e-4 only keeps 0 / 0 away where c = 0
         return y + c * (mean / (weight + 1e-4) - y)
 
-    def macs(self, pixels: int) -> int:
-        """Multiply-accumulates of its two convolutions over ``pixels`` pixels (count_macs)."""
-        return pixels * 9 * (1 + self.channels)
-
 
 class FastNet(nn.Module):
     """Latency-first enhancer: context at 1/8 (and 1/16) resolution, a per-cell MLP at 1/4
     resolution over the 4x4 cell's own pixels, global residual on the input.
-    Nothing runs at full resolution but the two layout ops and the clip."""
+    Nothing runs at full resolution but the convs that read the input, one layout op, the residual
+    add and the clip."""
 
     arch = "fast"
     stride = STRIDES["fast"]
@@ -329,9 +329,10 @@ class FastNet(nn.Module):
         super().__init__()
         self.stride = stride("fast", coarse=coarse)
         self.in_ch = in_ch
-        self.down8 = SpaceToDepth(8)
-        self.down4 = SpaceToDepth(4)
-        self.embed = nn.Conv2d(in_ch * 64, width, 1)  # 8x8 patch embedding
+        self._register_load_state_dict_pre_hook(_upgrade_hook)  # files of the earlier layout load too
+        # 8x8 patch embedding: a 1x1 conv over space-to-depth by 8 is this strided conv, which reads
+        # the image where it is (onnxruntime spent a full-resolution pass on each SpaceToDepth)
+        self.embed = nn.Conv2d(in_ch, width, 8, stride=8)
         self.head = nn.Conv2d(width, width, 3, padding=1)
         self.blocks = _res_blocks(width, blocks)
         if coarse:  # 1/16: space-to-depth 2 -> 1x1 -> residual blocks -> 1x1 -> depth-to-space 2
@@ -344,8 +345,10 @@ class FastNet(nn.Module):
             nn.init.zeros_(cast(torch.Tensor, self.coarse_out.bias))  # made with bias=True
         self.up2 = nn.Conv2d(width, mid * 4, 3, padding=1)  # -> depth-to-space 2 -> mid @ 1/4
         self.shuffle2 = DepthToSpace(2)
-        # per 4x4 cell: context + the cell's 16 * in_ch input values -> hidden -> a delta for them
-        self.mix = nn.Conv2d(mid + in_ch * 16, hidden, 1)
+        # per 4x4 cell: context + the cell's 16 * in_ch input values -> hidden -> a delta for them; the
+        # first layer's weights on the cell's own values are a 4x4 conv of stride 4 over the image
+        self.mix = nn.Conv2d(mid, hidden, 1)
+        self.cells = nn.Conv2d(in_ch, hidden, 4, stride=4, bias=False)
         self.out = nn.Conv2d(hidden, in_ch * 16, 1)
         self.shuffle4 = DepthToSpace(4)
         if smooth > 0:
@@ -362,16 +365,14 @@ class FastNet(nn.Module):
         data = x
         if x.shape[1] != self.in_ch:  # the code the filter reads, beside an RGB net's input
             x = x[:, : self.in_ch]
-        h = F.relu(self.embed(self.down8(x)))
+        h = F.relu(self.embed(x))
         h = _run_blocks(self.blocks, F.relu(self.head(h)))
         if hasattr(self, "coarse"):
             c = _run_blocks(self.coarse, F.relu(self.coarse_in(self.down2(h))))
             h = F.relu(h + self.up_coarse(self.coarse_out(c)))
         h = F.relu(self.shuffle2(self.up2(h)))
-        x4 = self.down4(x)
-        h = F.relu(self.mix(torch.cat([h, x4], dim=1)))
-        # the residual is added in the space-to-depth layout: depth-to-space(x4) == x
-        y = self.shuffle4(x4 + self.out(h))
+        h = F.relu(self.mix(h) + self.cells(x))
+        y = x + self.shuffle4(self.out(h))
         if not hasattr(self, "smooth"):
             return clamp01(y)
         if torch.onnx.is_in_onnx_export():
@@ -385,33 +386,74 @@ class FastNet(nn.Module):
         this one so that it computes the same image: new input channels get zero weights (and
         so does the delta of a new output channel); a narrower MLP keeps the hidden units with
         the largest output weights, a wider one starts its new units with their fresh input
-        weights and zero output weights. Returns the state and how many tensors were fitted."""
+        weights and zero output weights. Returns the state (in this layout: ``upgrade_state``)
+        and how many tensors were fitted."""
+        state = upgrade_state(state)
         own = self.state_dict()
-        names = ("embed.weight", "mix.weight", "mix.bias", "out.weight", "out.bias")
+        names = ("embed.weight", "mix.weight", "mix.bias", "cells.weight", "out.weight", "out.bias")
         if any(k not in state for k in names):
             return state, 0
-        c_old, h_old = state["embed.weight"].shape[1] // 64, state["mix.weight"].shape[0]
+        c_old, h_old = state["embed.weight"].shape[1], state["mix.weight"].shape[0]
         c_new, h_new = self.in_ch, own["mix.weight"].shape[0]
-        mid = own["mix.weight"].shape[1] - 16 * c_new
-        if (c_old, h_old) == (c_new, h_new) or c_old > c_new or state["mix.weight"].shape[1] != mid + 16 * c_old:
+        if (
+            (c_old, h_old) == (c_new, h_new)
+            or c_old > c_new
+            or state["mix.weight"].shape[1] != own["mix.weight"].shape[1]
+        ):
             return state, 0  # the same design, or one this cannot fit: shapes decide
         out_w = _regroup(state["out.weight"], 0, 16, c_new)
         keep = out_w.flatten(1).norm(dim=0).argsort(descending=True)[:h_new].sort().values
-        mix_w = state["mix.weight"]
-        mix_w = torch.cat([mix_w[:, :mid], _regroup(mix_w[:, mid:], 1, 16, c_new)], dim=1)
-        mix_w, mix_b, out_w = mix_w[keep], state["mix.bias"][keep], out_w[:, keep]
+        mix_w, mix_b = state["mix.weight"][keep], state["mix.bias"][keep]
+        cells_w, out_w = _widen(state["cells.weight"], c_new)[keep], out_w[:, keep]
         if h_new > h_old:  # new hidden units: their own initial input weights, zero output weights
             mix_w = torch.cat([mix_w, own["mix.weight"][h_old:]])
             mix_b = torch.cat([mix_b, own["mix.bias"][h_old:]])
+            cells_w = torch.cat([cells_w, own["cells.weight"][h_old:]])
             out_w = torch.cat([out_w, out_w.new_zeros(out_w.shape[0], h_new - h_old, 1, 1)], dim=1)
         fitted = {
-            "embed.weight": _regroup(state["embed.weight"], 1, 64, c_new),
+            "embed.weight": _widen(state["embed.weight"], c_new),
             "mix.weight": mix_w,
             "mix.bias": mix_b,
+            "cells.weight": cells_w,
             "out.weight": out_w,
             "out.bias": _regroup(state["out.bias"], 0, 16, c_new),
         }
         return {**state, **fitted}, len(fitted)
+
+
+def upgrade_state(state: dict[str, torch.Tensor], prefix: str = "") -> dict[str, torch.Tensor]:
+    """A fast net's tensors of the earlier layout (files before 2026-12-23: the patch embedding a 1x1
+    conv over space-to-depth by 8, the MLP's first layer one 1x1 conv over the context and the
+    cell's space-to-depth by 4 together) in this one (``embed`` an 8x8 conv of stride 8, the MLP's
+    weights on the cell's values ``cells``, a 4x4 conv of stride 4): the same network, tap (dy, dx)
+    of channel c being ONNX space-to-depth channel (dy * b + dx) * C + c. Anything else: as it is."""
+    embed, mix = state.get(prefix + "embed.weight"), state.get(prefix + "mix.weight")
+    if embed is None or mix is None or embed.shape[-1] != 1 or prefix + "cells.weight" in state:
+        return state
+    c = embed.shape[1] // 64
+    mid = mix.shape[1] - 16 * c
+
+    def as_conv(w: torch.Tensor, b: int) -> torch.Tensor:
+        return w.reshape(w.shape[0], b, b, c).permute(0, 3, 1, 2).contiguous()
+
+    return {
+        **state,
+        prefix + "embed.weight": as_conv(embed, 8),
+        prefix + "mix.weight": mix[:, :mid].contiguous(),
+        prefix + "cells.weight": as_conv(mix[:, mid:], 4),
+    }
+
+
+def _upgrade_hook(state: dict, prefix: str, *_args: Any) -> None:
+    """load_state_dict's pre-hook: ``upgrade_state`` in place (a checkpoint of the earlier layout)."""
+    new = upgrade_state(state, prefix)
+    if new is not state:
+        state.update(new)
+
+
+def _widen(w: torch.Tensor, c_new: int) -> torch.Tensor:
+    """A conv's weights over ``c_new`` input channels, those it lacks zero (they read nothing yet)."""
+    return torch.cat([w, w.new_zeros(w.shape[0], c_new - w.shape[1], *w.shape[2:])], dim=1)
 
 
 def _regroup(t: torch.Tensor, dim: int, blocks: int, c_new: int) -> torch.Tensor:
@@ -498,24 +540,12 @@ def count_params(model: nn.Module) -> int:
 
 
 def count_macs(model: nn.Module, height: int = 720, width: int = 720) -> int:
-    """Multiply-accumulates of one forward pass at ``height`` x ``width`` (convs only, the
-    filter's included: they are all but a rounding error of the work)."""
-    macs = 0
+    """Multiply-accumulates of one forward pass at ``height`` x ``width``: every convolution the
+    forward runs (torch's FLOP counter, 2 FLOPs a MAC), module or functional (the filter's); the rest (adds, ReLUs, layout) is a rounding error of the work."""
+    from torch.utils.flop_counter import FlopCounterMode
 
-    def hook(mod, inp, out):
-        nonlocal macs
-        if isinstance(mod, Smooth):  # its convolutions are functional: it counts them itself
-            macs += mod.macs(out.shape[-2] * out.shape[-1])
-            return
-        k = mod.weight.shape[1] * mod.weight.shape[2] * mod.weight.shape[3]
-        macs += out.numel() // out.shape[0] * k
-
-    handles = [m.register_forward_hook(hook) for m in model.modules() if isinstance(m, (nn.Conv2d, Smooth))]
-    try:
-        with torch.no_grad():
-            model.eval()
-            model(torch.zeros(1, data_channels(model), height, width))
-    finally:
-        for h in handles:
-            h.remove()
-    return macs
+    counter = FlopCounterMode(display=False)
+    with torch.no_grad(), counter:
+        model.eval()
+        model(torch.zeros(1, data_channels(model), height, width))
+    return counter.get_total_flops() // 2

@@ -177,7 +177,10 @@ describe('planGraph', () => {
 
   it('recognises space/depth ops, including torch’s Reshape/Transpose pixel unshuffle', () => {
     const fast = planGraph(decodeModel(file('fast.onnx')), 64, 64);
-    expect(count(fast.steps, 'spaceToDepth')).toBe(2);
+    // the fast net reads its input with an 8x8 and a 4x4 conv of stride 8 and 4 (no space-to-depth)
+    const strided = fast.steps.flatMap((s) => (s.op === 'conv' && s.stride[0] > 1 ? [`${s.kh}/${s.stride[0]}`] : []));
+    expect(strided.sort()).toEqual(['4/4', '8/8']);
+    expect(count(fast.steps, 'spaceToDepth')).toBe(0);
     expect(count(fast.steps, 'depthToSpace')).toBe(2);
     const shuffle = planGraph(decodeModel(file('ops_shuffle.onnx')), 64, 64);
     const modes = shuffle.steps
