@@ -22,6 +22,7 @@ import numpy as np
 import torch
 
 from ..errors import fail
+from .arch import upgrade_state
 
 
 def _numpy_array_globals() -> list:
@@ -85,8 +86,10 @@ def resume_state(
     (step, best_val, best_step, wall_s). A checkpoint of another run -> one line."""
     ckpt = load_checkpoint_dict(path)
     try:
-        model.load_state_dict(ckpt["model"])
-        opt.load_state_dict(ckpt["optimizer"])
+        saved = ckpt["model"]
+        model.load_state_dict(saved)  # a fast net of the earlier layout is upgraded as it loads
+        upgraded = upgrade_state(saved) is not saved
+        opt.load_state_dict(_upgraded_adam(saved, ckpt["optimizer"], model) if upgraded else ckpt["optimizer"])
         if ckpt.get("scaler"):
             scaler.load_state_dict(ckpt["scaler"])
         out = ckpt["step"], ckpt["best_val"], ckpt["best_step"], ckpt["wall_s"]
@@ -94,6 +97,28 @@ def resume_state(
     except (KeyError, RuntimeError, ValueError, TypeError, IndexError) as exc:
         raise fail(path, f"checkpoint does not fit this run ({_first_sentence(exc)})") from None
     return out
+
+
+def _upgraded_adam(saved: dict, opt_state: dict, model: torch.nn.Module) -> dict:
+    """Adam's state of a fast net saved in the earlier layout (``saved``: its tensors, in the order its
+    optimiser held them) for ``model`` in this one: each moment laid out as its parameter is by
+    ``upgrade_state`` (they are elementwise), in ``model``'s parameter order, so the run goes on exactly."""
+    names, per = list(saved), opt_state["state"]
+    moments = {
+        key: upgrade_state({n: per[i][key] for i, n in enumerate(names) if i in per})
+        for key in ("exp_avg", "exp_avg_sq")
+    }
+    steps = {n: per[i]["step"] for i, n in enumerate(names) if i in per}
+    if "mix.weight" in steps:  # split off the MLP's first layer: its steps, in a tensor of its own (Adam adds in place)
+        steps["cells.weight"] = steps["mix.weight"].clone()
+    order = [n for n, _ in model.named_parameters()]
+    state = {
+        j: {"step": steps[n], **{k: m[n] for k, m in moments.items()}}
+        for j, n in enumerate(order)
+        if n in moments["exp_avg"]
+    }
+    (group,) = opt_state["param_groups"]
+    return {"state": state, "param_groups": [{**group, "params": list(range(len(order)))}]}
 
 
 def rng_state() -> dict:
