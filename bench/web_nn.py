@@ -131,6 +131,9 @@ def run() -> dict:
         "On SwiftShader (a CPU implementation of the GPU) every texture fetch is emulated, so the gl engine is "
         "CPU-bound here; on a real GPU the ranking can differ (run this on the target browser).",
         "Times include the read-back that waits for the result (gl: the output texture; ort: the output tensor).",
+        "An ort row with the filter also uploads the result, composites it with the code and reads the image back "
+        "(WebGL on SwiftShader here), which an ort row without it does not: its ratio to fast is not the filter's cost; "
+        "the gl rows, which composite or read back alike, are.",
     ]
     return {
         "name": "web_nn",
