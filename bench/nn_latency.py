@@ -26,6 +26,7 @@ from pointlift.nn.arch import (
     count_macs,
     count_params,
     data_channels,
+    earlier_state,
     in_channels,
     rgb_of,
 )
@@ -69,19 +70,15 @@ class SpaceToDepthGraph(torch.nn.Module):
         if hasattr(net, "smooth"):
             self.smooth = net.smooth
 
-    @staticmethod
-    def _as_1x1(conv: torch.nn.Conv2d) -> torch.Tensor:  # tap (dy, dx) of channel c -> channel (dy*b + dx)*C + c
-        return conv.weight.permute(0, 2, 3, 1).reshape(conv.out_channels, -1, 1, 1)
-
     def forward(self, x):
         n, data = self.net, x
         x = x[:, : self.in_ch]
-        h = F.relu(F.conv2d(self.down8(x), self._as_1x1(n.embed), n.embed.bias))
+        old = earlier_state(dict(n.named_parameters()))  # the same weights in the earlier layout (differentiable)
+        h = F.relu(F.conv2d(self.down8(x), old["embed.weight"], n.embed.bias))
         h = _run_blocks(n.blocks, F.relu(n.head(h)))
         h = F.relu(n.shuffle2(n.up2(h)))
         x4 = self.down4(x)
-        mix = torch.cat([n.mix.weight, self._as_1x1(n.cells)], dim=1)
-        y = self.up4(x4 + n.out(F.relu(F.conv2d(torch.cat([h, x4], dim=1), mix, n.mix.bias))))
+        y = self.up4(x4 + n.out(F.relu(F.conv2d(torch.cat([h, x4], dim=1), old["mix.weight"], n.mix.bias))))
         if not hasattr(self, "smooth"):
             return clamp01(y)
         return y if torch.onnx.is_in_onnx_export() else clamp01(self.smooth(data, y))

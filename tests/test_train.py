@@ -92,23 +92,11 @@ def test_resume_is_identical_to_an_uninterrupted_run(data, tmp_path):
         train(_cfg(data, tmp_path / "split", steps=6))
 
 
-def _earlier_layout(state: dict) -> dict:
-    """A fast net's tensors (or Adam moments of them) as the layout before 2026-12-23 held them: the
-    patch embedding a 1x1 conv over space-to-depth by 8, the MLP's first layer one 1x1 conv over
-    the context and the cell's space-to-depth by 4 (``cells`` folded into ``mix``)."""
-
-    def as_1x1(w):  # tap (dy, dx) of channel c -> space-to-depth channel (dy*b + dx)*C + c
-        return w.permute(0, 2, 3, 1).reshape(w.shape[0], -1, 1, 1)
-
-    old = {k: v for k, v in state.items() if k != "cells.weight"}
-    old["embed.weight"] = as_1x1(state["embed.weight"])
-    old["mix.weight"] = torch.cat([state["mix.weight"], as_1x1(state["cells.weight"])], dim=1)
-    return old
-
-
 def test_a_run_saved_in_the_earlier_layout_resumes_exactly(data, tmp_path):
     """A checkpoint of the fast net's earlier layout (weights and Adam's moments) resumes as if it were
     never converted: the weights and the optimiser's state are upgraded together (upgrade_state)."""
+    from pointlift.nn.arch import earlier_state
+
     train(_cfg(data, tmp_path / "straight", steps=4, save_every=2))
     with pytest.raises(KeyboardInterrupt):
         train(_cfg(data, tmp_path / "split", steps=4, save_every=2), stop_at=2)
@@ -117,9 +105,9 @@ def test_a_run_saved_in_the_earlier_layout_resumes_exactly(data, tmp_path):
     names = list(ckpt["model"])
     adam = ckpt["optimizer"]
     moments = {
-        k: _earlier_layout({n: adam["state"][i][k] for i, n in enumerate(names)}) for k in ("exp_avg", "exp_avg_sq")
+        k: earlier_state({n: adam["state"][i][k] for i, n in enumerate(names)}) for k in ("exp_avg", "exp_avg_sq")
     }
-    ckpt["model"] = _earlier_layout(ckpt["model"])
+    ckpt["model"] = earlier_state(ckpt["model"])
     old_names = list(ckpt["model"])
     assert ckpt["model"]["embed.weight"].shape[-1] == 1 and "cells.weight" not in old_names
     step = adam["state"][0]["step"]

@@ -444,6 +444,22 @@ def upgrade_state(state: dict[str, torch.Tensor], prefix: str = "") -> dict[str,
     }
 
 
+def earlier_state(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """The inverse of ``upgrade_state``: a fast net's tensors (or Adam's moments of them, laid out
+    alike) in the earlier layout, in its order (``cells`` folded back into ``mix``), for the earlier
+    graph bench/nn_latency times and the checkpoints of it the tests make. Anything else: as it is."""
+    if "cells.weight" not in state:
+        return state
+
+    def as_1x1(w: torch.Tensor) -> torch.Tensor:  # tap (dy, dx) of channel c -> channel (dy * b + dx) * C + c
+        return w.permute(0, 2, 3, 1).reshape(w.shape[0], -1, 1, 1)
+
+    old = {k: v for k, v in state.items() if k != "cells.weight"}
+    old["embed.weight"] = as_1x1(state["embed.weight"])
+    old["mix.weight"] = torch.cat([state["mix.weight"], as_1x1(state["cells.weight"])], dim=1)
+    return old
+
+
 def _upgrade_hook(state: dict, prefix: str, *_args: Any) -> None:
     """load_state_dict's pre-hook: ``upgrade_state`` in place (a checkpoint of the earlier layout)."""
     new = upgrade_state(state, prefix)
