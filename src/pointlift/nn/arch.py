@@ -359,20 +359,24 @@ class FastNet(nn.Module):
             assert conv.bias is not None  # made with bias=True
             nn.init.zeros_(conv.bias)
 
-    def forward(self, x):
-        """``x``: the network's ``in_ch`` channels, and with the filter the splat code as channel 3
-        (``data_channels``: RGB + code for an RGB net); an exported graph takes ``in_ch``."""
-        data = x
-        if x.shape[1] != self.in_ch:  # the code the filter reads, beside an RGB net's input
-            x = x[:, : self.in_ch]
+    def cell_features(self, x: torch.Tensor) -> torch.Tensor:
+        """The per-cell MLP's hidden units at 1/4 resolution for ``x`` (``in_ch`` channels): the context
+        and each 4x4 cell's own values, what the delta of its 16 pixels is read from."""
         h = F.relu(self.embed(x))
         h = _run_blocks(self.blocks, F.relu(self.head(h)))
         if hasattr(self, "coarse"):
             c = _run_blocks(self.coarse, F.relu(self.coarse_in(self.down2(h))))
             h = F.relu(h + self.up_coarse(self.coarse_out(c)))
         h = F.relu(self.shuffle2(self.up2(h)))
-        h = F.relu(self.mix(h) + self.cells(x))
-        y = x + self.shuffle4(self.out(h))
+        return F.relu(self.mix(h) + self.cells(x))
+
+    def forward(self, x):
+        """``x``: the network's ``in_ch`` channels, and with the filter the splat code as channel 3
+        (``data_channels``: RGB + code for an RGB net); an exported graph takes ``in_ch``."""
+        data = x
+        if x.shape[1] != self.in_ch:  # the code the filter reads, beside an RGB net's input
+            x = x[:, : self.in_ch]
+        y = x + self.shuffle4(self.out(self.cell_features(x)))
         if not hasattr(self, "smooth"):
             return clamp01(y)
         if torch.onnx.is_in_onnx_export():
