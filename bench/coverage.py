@@ -24,6 +24,13 @@ Classifiers (each logit 0 at the start: a pixel is person; RGB + the splat code 
 - ``wide CNN``: a plain net at 1/2 resolution with dilated convs (receptive field ~70 px), not a
   design for the viewer but a measure of what more context buys.
 
+Why a classifier finds so little of it: the splats are flat squares in the tangent plane, sized to
+cover randomly placed points without holes (the law's edge is 2.55x the point spacing), and a flat
+square of half-edge h on a surface of radius R reaches sqrt(R² + h²) - R past its silhouette. At
+10 k points and 1 m (a 35 px edge) that is ~12 px for a finger (R 8 mm), ~5 px for an arm (40 mm)
+and ~1 px for the torso (150 mm); at 30 k (20 px) 5.6, 1.6 and 0.4 px. How far inside the squares
+the true outline lies depends on R, which the squares hide.
+
 Data: POINTLIFT_COVERAGE_DATA, else pairs of every shared person but the script's test and
 validation people, 512 px, 10 k-100 k points, generated once into .cache/bench_coverage.
 Evaluation set: bench/spill's (POINTLIFT_SPILL_EVAL). Budget: POINTLIFT_COVERAGE_STEPS (default
