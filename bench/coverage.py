@@ -49,7 +49,7 @@ import numpy as np
 import torch
 import torch.nn as nn
 import torch.nn.functional as F
-from spill import LEVELS, MODEL, eval_set
+from spill import LEVELS, MODEL, Scores, eval_set, ratio_rows, score
 
 from _variants import HUMANS, QUICK, REPO, _path, pl, script_default
 
@@ -185,7 +185,7 @@ def run() -> dict:
     data = eval_set(REPO / ".cache" / "bench_spill")
     views = PairDataset(data, None, channels=4)
     stlpips = M.get("stlpips_alex")
-    scores: dict[tuple[int, str], list[tuple[float, float]]] = {}
+    scores: Scores = {}
     counts: dict[tuple[int, str], np.ndarray] = {}
     with torch.no_grad():
         for i, view in enumerate(views.views):
@@ -207,17 +207,10 @@ def run() -> dict:
                 images[f"model + {name}, soft"] = torch.where(covered, p * out + (1 - p) * white, out)
                 n = np.array([(removed & spill).sum(), spill.sum(), (removed & person).sum(), (covered & person).sum()])
                 counts[(view.points, name)] = counts.get((view.points, name), 0) + n.astype(float)
-            for name, img in images.items():
-                scores.setdefault((view.points, name), []).append(
-                    (float(stlpips(img, y)[0]), float(M.one_minus_ssim(img, y)[0]))
-                )
+            score(scores, view.points, images, y, stlpips)
     rows, found = [], []
     for points in LEVELS:
-        base = np.mean(scores[(points, "raw input")], axis=0)
-        for name in [k for p, k in scores if p == points and k != "raw input"]:
-            st, ss = np.mean(scores[(points, name)], axis=0) / base
-            rows.append({"points": f"{points // 1000}k", "image": name, "ST-LPIPS ×input": round(float(st), 3),
-                         "1-SSIM ×input": round(float(ss), 3)})  # fmt: skip
+        rows += ratio_rows(scores, points)
         for name in classifiers:
             hit, spill, wrong, person = counts[(points, name)]
             found.append({"points": f"{points // 1000}k", "classifier": name,

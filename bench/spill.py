@@ -61,6 +61,31 @@ def splat_px(manifest, view) -> float:
     return focal * float(params.size(view.depth)) * math.sqrt(1e5 / view.points) / view.depth
 
 
+Scores = dict[tuple[int, str], list[tuple[float, float]]]
+"""(points, image name) -> (ST-LPIPS, 1-SSIM) against the target, one per view."""
+
+
+def score(scores: Scores, points: int, images: dict[str, torch.Tensor], target: torch.Tensor, stlpips) -> None:
+    """Each image's ST-LPIPS and 1-SSIM against ``target``, added to ``scores`` under (points, its name)."""
+    from pointlift.nn import metrics as M
+
+    for name, img in images.items():
+        scores.setdefault((points, name), []).append(
+            (float(stlpips(img, target)[0]), float(M.one_minus_ssim(img, target)[0]))
+        )
+
+
+def ratio_rows(scores: Scores, points: int) -> list[dict]:
+    """A row per image of one density: its mean ST-LPIPS and 1-SSIM / the raw input's on the same views."""
+    base = np.mean(scores[(points, "raw input")], axis=0)
+    rows = []
+    for name in [k for p, k in scores if p == points and k != "raw input"]:
+        st, ss = np.mean(scores[(points, name)], axis=0) / base
+        rows.append({"points": f"{points // 1000}k", "image": name, "ST-LPIPS ×input": round(float(st), 3),
+                     "1-SSIM ×input": round(float(ss), 3)})  # fmt: skip
+    return rows
+
+
 def run() -> dict:
     import onnxruntime as ort
 
@@ -76,7 +101,7 @@ def run() -> dict:
     sess = ort.InferenceSession(str(MODEL), providers=["CPUExecutionProvider"])
     s = int(meta.get("stride", 1))
     stlpips = M.get("stlpips_alex")
-    scores: dict[tuple[int, str], list[tuple[float, float]]] = {}
+    scores: Scores = {}
     share: dict[int, list[tuple[float, float]]] = {}
     with torch.no_grad():
         for i, view in enumerate(pairs.views):
@@ -100,10 +125,7 @@ def run() -> dict:
                 f"input, eroded {ERODE} splat": torch.where(near_bg, white, rgb),
                 f"shipped model, eroded {ERODE} splat": torch.where(near_bg, white, out),
             }
-            for name, img in images.items():
-                scores.setdefault((view.points, name), []).append(
-                    (float(stlpips(img, y)[0]), float(M.one_minus_ssim(img, y)[0]))
-                )
+            score(scores, view.points, images, y, stlpips)
             spill = covered & ~person
             cleared = spill & ((out - white).abs().amax(dim=1, keepdim=True) < 0.1)  # the model drew background there
             share.setdefault(view.points, []).append(
@@ -115,11 +137,7 @@ def run() -> dict:
             )
     rows, outline = [], []
     for points in LEVELS:
-        base = np.mean(scores[(points, "raw input")], axis=0)
-        for name in [k for p, k in scores if p == points and k != "raw input"]:
-            st, ss = np.mean(scores[(points, name)], axis=0) / base
-            rows.append({"points": f"{points // 1000}k", "image": name, "ST-LPIPS ×input": round(float(st), 3),
-                         "1-SSIM ×input": round(float(ss), 3)})  # fmt: skip
+        rows += ratio_rows(scores, points)
         spill, holes, cleared = np.mean(share[points], axis=0) * 100
         outline.append({"points": f"{points // 1000}k", "spill % of the image": round(float(spill), 2),
                         "holes % of the image": round(float(holes), 2),
