@@ -156,12 +156,9 @@ def train(classifier: nn.Module, net, pairs) -> float:
 
 
 def gmac(classifier: nn.Module, hidden: int, size: int = 720) -> float:
-    from torch.utils.flop_counter import FlopCounterMode
+    from pointlift.nn.arch import macs_of
 
-    counter = FlopCounterMode(display=False)
-    with torch.no_grad(), counter:
-        classifier(torch.zeros(1, hidden, size // 4, size // 4), torch.zeros(1, 4, size, size))
-    return counter.get_total_flops() / 2e9
+    return macs_of(classifier, torch.zeros(1, hidden, size // 4, size // 4), torch.zeros(1, 4, size, size)) / 1e9
 
 
 def run() -> dict:

@@ -59,6 +59,7 @@ channel order; they export as single ONNX nodes at any opset.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, cast
 
 import torch
@@ -560,12 +561,17 @@ def count_params(model: nn.Module) -> int:
 
 
 def count_macs(model: nn.Module, height: int = 720, width: int = 720) -> int:
-    """Multiply-accumulates of one forward pass at ``height`` x ``width``: every convolution the
-    forward runs (torch's FLOP counter, 2 FLOPs a MAC), module or functional (the filter's); the rest (adds, ReLUs, layout) is a rounding error of the work."""
+    """Multiply-accumulates of one forward pass at ``height`` x ``width`` (``macs_of``)."""
+    model.eval()
+    return macs_of(model, torch.zeros(1, data_channels(model), height, width))
+
+
+def macs_of(fn: Callable[..., Any], *inputs: torch.Tensor) -> int:
+    """Multiply-accumulates of ``fn(*inputs)``: every convolution it runs (torch's FLOP counter, 2 FLOPs
+    a MAC), module or functional (the filter's); the rest (adds, ReLUs, layout) is a rounding error of the work."""
     from torch.utils.flop_counter import FlopCounterMode
 
     counter = FlopCounterMode(display=False)
     with torch.no_grad(), counter:
-        model.eval()
-        model(torch.zeros(1, data_channels(model), height, width))
+        fn(*inputs)
     return counter.get_total_flops() // 2
