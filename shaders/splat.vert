@@ -14,13 +14,19 @@ uniform vec3 u_poly;    // poly: (c, d, e), size = c + d x + e x^2
 uniform float u_scale;  // global size multiplier
 uniform float u_density; // the cloud's point spacing / SplatParams.spacing (1: no density scaling)
 uniform int u_orient;   // 0: face the normal (back faces culled), 1: face the camera
+uniform float u_bend;   // 1: bend each splat over its point's curvature, 0: flat (SplatParams.bend)
 
-// Per vertex: the quad corner in [-1, 1]^2 (named `position` because three.js
+// A splat is a PATCH x PATCH grid of vertices (the hosts build it: corners in [-1, 1]^2, two
+// triangles per cell), so that it can bend to the surface; flat, it is the plain square.
+const float PATCH = 4.0;
+
+// Per vertex: the patch corner in [-1, 1]^2 (named `position` because three.js
 // draws as many vertices as its position attribute holds). Per instance: the point.
 in vec3 position;
 in vec3 center;
 in vec3 color;
 in vec3 normal;         // (0, 0, 0) when the cloud has no normals
+in float curvature;     // 1/m, >= 0 (splat.curvature: convex curvature towards its neighbours)
 
 #ifdef SKINNING
 // Skinned humans (web viewer only; the Python renderer never defines SKINNING):
@@ -84,7 +90,18 @@ void main() {
     right = vec3(viewMatrix[0][0], viewMatrix[1][0], viewMatrix[2][0]);
     up = vec3(viewMatrix[0][1], viewMatrix[1][1], viewMatrix[2][1]);
   }
-  vec3 world = c + half_size * (position.x * right + position.y * up);
+  // Bent: the tangent offset q maps onto the sphere of radius 1/k touching the surface at c,
+  // sin(k|q|)/k along q and (1 - cos(k|q|))/k down the normal, k|q| clamped to a quarter turn:
+  // a flat square reaches sqrt(R^2 + h^2) - R past the silhouette of a limb of radius R, a bent
+  // one never past that sphere's (bench/bent.py). Flat where k|q| is small: the torso's squares.
+  vec2 q = half_size * position.xy;
+  float k = u_bend * curvature;
+  float a = k * length(q);
+  vec3 world = c + q.x * right + q.y * up;
+  if (dot(n, n) > 0.0 && a > 1e-4) {
+    float t = min(a, 1.5707963);
+    world = c + (sin(t) / a) * (q.x * right + q.y * up) - ((1.0 - cos(t)) / k) * n;
+  }
   gl_Position = projectionMatrix * viewMatrix * vec4(world, 1.0);
   v_color = color;
   v_normal = n;

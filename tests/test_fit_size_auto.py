@@ -86,7 +86,13 @@ def test_sphere_sizes_meet_coverage_at_every_depth_and_are_minimal(renderer, ori
         ]
         assert min(s[0] for s in stats) >= COVERAGE
         assert r.coverage == pytest.approx(min(s[0] for s in stats))
-        assert 0 < r.spill < 1.0
+        assert 0 <= r.spill < 1.0
+        # bent round the ball (SplatParams.bend), normal-facing splats spill no more than flat ones
+        flat = [
+            coverage_spill(renderer.render_cloud(cloud, c, replace(constant_size(params, r.size), bend=False)).mask, t)
+            for c, t in zip(cams[r.depth], targets[r.depth])
+        ]
+        assert sum(s[1] for s in stats) <= sum(s[1] for s in flat)
         # 1 % smaller no longer covers some view: the bisection found the smallest size
         smaller = constant_size(params, r.size / 1.0101)
         assert (
@@ -124,8 +130,8 @@ def test_fitted_law_records_the_clouds_spacing_and_carries_to_other_densities(re
         cov = [coverage_spill(renderer.render_cloud(dense, c, law).mask, t)[0] for c, t in zip(cams[d], targets[d])]
         assert min(cov) >= 0.97, (d, cov)  # the acceptance bar; 64² px leaves few pixels at 4 m
     without = replace(law, spacing=0.0)  # density scaling off: the sparse cloud's sizes, far too large
-    spill = [
-        coverage_spill(renderer.render_cloud(dense, c, m).mask, t)[1]
+    spill = [  # flat squares: bent ones wrap the ball at any size
+        coverage_spill(renderer.render_cloud(dense, c, replace(m, bend=False)).mask, t)[1]
         for m in (law, without)
         for c, t in zip(cams[2.0], targets[2.0])
     ]

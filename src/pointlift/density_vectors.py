@@ -1,8 +1,9 @@
-"""Test vectors of contracts 2 and 3: estimated normals and point spacing.
+"""Test vectors of contracts 1-3: estimated normals, point spacing and point curvature.
 
-``pointlift.vectors`` puts ``normals_vectors()`` under "normals" and
-``spacing_vectors()`` under "spacing" in vectors.json; the web mirrors
-(``web/src/io/normals.ts``, ``web/src/splat/spacing.ts``) are tested against them.
+``pointlift.vectors`` puts ``normals_vectors()`` under "normals", ``spacing_vectors()``
+under "spacing" and ``curvature_vectors()`` under "curvature" in vectors.json; the web
+mirrors (``web/src/io/normals.ts``, ``web/src/splat/spacing.ts``,
+``web/src/splat/curvature.ts``) are tested against them.
 Positions are float32 values (what a reader hands over), jittered so that no
 point has two neighbours at the same distance (ties may be broken differently).
 """
@@ -13,6 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .assets.normals import estimate_normals
+from .splat.curvature import point_curvature
 from .splat.params import SplatParams
 from .splat.spacing import cloud_spacing, density_scale
 
@@ -114,6 +116,41 @@ def spacing_vectors() -> list[dict]:
                 "spacing": s,
                 "params_spacing": ref,
                 "density_scale": density_scale(SplatParams(spacing=ref), s),
+            }
+        )
+    return out
+
+
+def curvature_vectors() -> list[dict]:
+    """Clouds with normals and each point's curvature (``splat.curvature.point_curvature``)."""
+    rng = np.random.default_rng(13)
+    sphere = _sphere(rng, 300, 0.05, (0.0, 1.0, 0.0))
+    legs = _two_legs(rng)
+    axis = np.array([[-0.08, 0.0, 0.0], [0.08, 0.0, 0.0]])[(legs[:, 0] > 0).astype(int)]
+    radial = (legs - axis) * [1, 0, 1]
+    plane = _f32(np.c_[rng.uniform(-0.2, 0.2, (200, 2)), rng.normal(scale=1e-4, size=200)])
+    tilted = rng.normal(size=(200, 3)) * 0.05 + [0, 0, 1]
+    with_nan = sphere[:40].copy()
+    with_nan[3] = np.nan
+    cases = [
+        ("sphere_5cm", sphere, sphere - [0.0, 1.0, 0.0]),  # 20 / m everywhere
+        ("two_legs", legs, radial),  # convex cylinders of 5 cm: 20 / m towards the rim, 0 along the axis
+        ("plane", plane, np.tile([0.0, 0.0, 1.0], (200, 1))),
+        ("plane_noisy_normals", plane, tilted),  # concave pairs clip to 0, convex ones do not
+        ("sphere_inward", sphere, [0.0, 1.0, 0.0] - sphere),  # concave everywhere: 0
+        ("non_finite_point", with_nan, with_nan - [0.0, 1.0, 0.0]),
+        ("eight_points", sphere[:8], sphere[:8] - [0.0, 1.0, 0.0]),  # fewer than 9: 0
+    ]
+    out = []
+    for name, pos, normals in cases:
+        n = np.asarray(normals, np.float64)
+        n = _f32(n / np.linalg.norm(n, axis=1, keepdims=True))
+        out.append(
+            {
+                "name": name,
+                "positions": [[None if not np.isfinite(v) else v for v in row] for row in pos.tolist()],
+                "normals": [[None if not np.isfinite(v) else v for v in row] for row in n.tolist()],
+                "curvature": point_curvature(pos, n).astype(np.float64).tolist(),
             }
         )
     return out

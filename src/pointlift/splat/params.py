@@ -2,7 +2,8 @@
 
 Every point is drawn as a square (or disk) of world-space edge length ``size``
 metres, centred on the point, facing its normal (facing the camera when the
-cloud has no normals). ``size`` follows a *size law* of ``dist``, the Euclidean
+cloud has no normals), and bent over a sphere of the point's curvature
+(``bend``, ``splat.curvature``: flat on flat ground, wrapped around a finger). ``size`` follows a *size law* of ``dist``, the Euclidean
 camera-to-point distance in metres (not view depth: the size must not change
 when a VR user turns their head):
 
@@ -87,6 +88,9 @@ class SplatParams:
     """``square`` or ``disk`` (disk discards fragments outside the circle)."""
     orient: str = "normal"
     """``normal``: face the point normal, back faces culled; ``camera``: billboard."""
+    bend: bool = True
+    """Bend each normal-facing splat over a sphere of its point's curvature (``splat.curvature``),
+    so that it stays inside the silhouette of a limb; off: flat squares."""
     lighting: bool = False
     """Blinn-Phong with a directional light (off: colours as stored)."""
     light_dir: list = field(default_factory=lambda: [0.3, 0.8, 0.5])
@@ -110,6 +114,9 @@ class SplatParams:
             raise ValueError(f"unknown splat shape {self.shape!r} (expected one of {SHAPES})")
         if self.orient not in ("normal", "camera"):
             raise ValueError(f"unknown orient {self.orient!r} (expected normal or camera)")
+        for name in ("bend", "lighting"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")
         if self.law == "poly" and not (0 < self.a <= self.b):
             raise ValueError(f"poly law needs 0 < a <= b, got a={self.a}, b={self.b}")
         if not (isinstance(self.spacing, (int, float)) and math.isfinite(self.spacing) and self.spacing >= 0):

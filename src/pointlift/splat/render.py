@@ -4,11 +4,12 @@ One ``Renderer`` owns one standalone EGL context (Mesa llvmpipe on a CPU box,
 the NVIDIA driver on a GPU box: the same code) and renders into an offscreen
 framebuffer, depth tested, multisampling off (so the output is deterministic):
 
-- ``render_cloud`` draws every point as one instanced quad with
+- ``render_cloud`` draws every point as one instanced patch (``patch_grid``) with
   ``shaders/splat.vert`` + ``splat.frag``, the exact GLSL the web viewer
   compiles (contract 1, ``SplatParams``), the size law scaled by the cloud's
   ``density_scale`` (contract 3: its point spacing over ``params.spacing``;
-  the spacing is measured once per positions array);
+  the spacing is measured once per positions array; each point's curvature,
+  which bends its splat, once per cloud upload);
 - ``render_mesh`` draws the dense "target": texture x base colour x vertex
   colour, alpha-tested cards discarded below their cutoff, back faces kept
   (clothes are thin), lit by the same ``lighting.glsl``.
@@ -37,7 +38,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import PointliftError
-from ..shaders import shader_source
+from ..shaders import shader_constant, shader_source
+from .curvature import point_curvature
 from .params import SplatParams
 from .spacing import cloud_spacing, density_scale
 
@@ -47,8 +49,19 @@ if TYPE_CHECKING:
     from ..assets.types import Mesh, MeshPart, PointCloud
     from ..data.cameras import Camera
 
-QUAD = np.array([[-1, -1, 0], [1, -1, 0], [-1, 1, 0], [1, 1, 0]], dtype="f4")
-"""The four splat corners, drawn as a triangle strip."""
+PATCH = int(shader_constant("splat.vert", "PATCH"))
+"""Vertices per side of a splat's patch (``shaders/splat.vert``: a grid it can bend)."""
+
+
+def patch_grid(n: int = PATCH) -> tuple[np.ndarray, np.ndarray]:
+    """A splat's patch: (n * n, 3) float32 corners in [-1, 1]^2 (row-major, x fastest; z = 0) and
+    (2 (n - 1)^2, 3) uint32 triangles, two per cell, counter-clockwise seen from the normal."""
+    u = np.linspace(-1.0, 1.0, n)
+    corners = np.stack([*np.meshgrid(u, u), np.zeros((n, n))], axis=-1).reshape(-1, 3).astype("f4")
+    i = np.arange(n - 1)
+    a = (i[:, None] * n + i[None, :]).reshape(-1)  # each cell's lower-left corner
+    triangles = np.stack([a, a + 1, a + n, a + n, a + 1, a + n + 1], axis=1).reshape(-1, 3).astype("u4")
+    return corners, triangles
 
 
 @dataclass
@@ -160,7 +173,9 @@ class Renderer:
         self.mesh_program = self.ctx.program(
             vertex_shader=shader_source("mesh.vert"), fragment_shader=shader_source("mesh.frag")
         )
-        self._quad = self.ctx.buffer(QUAD.tobytes())
+        corners, triangles = patch_grid()
+        self._patch = self.ctx.buffer(corners.tobytes())
+        self._patch_index = self.ctx.buffer(triangles.tobytes())
         self._white = self.ctx.texture((1, 1), 4, b"\xff\xff\xff\xff")
         self._fbo: moderngl.Framebuffer | None = None
         self._fbo_size: tuple[int, int] | None = None  # set together with _fbo
@@ -201,9 +216,10 @@ class Renderer:
                 _set(prog, "u_scale", float(params.scale))
                 _set(prog, "u_density", float(density))
                 _set(prog, "u_orient", 0 if params.orient == "normal" else 1)
+                _set(prog, "u_bend", 1.0 if params.bend else 0.0)
                 _set(prog, "u_shape", 0 if params.shape == "square" else 1)
                 self._set_lighting(prog, params)
-                self._cloud_vao(cloud).render(self._gl.TRIANGLE_STRIP, vertices=4, instances=len(cloud))
+                self._cloud_vao(cloud).render(self._gl.TRIANGLES, instances=len(cloud))
             return self._finish()
 
     def render_mesh(self, mesh: Mesh, camera: Camera, params: SplatParams | None = None) -> Frame:
@@ -376,20 +392,15 @@ class Renderer:
             return hit[0]
         n = len(cloud)
         normals = np.zeros((n, 3), np.float32) if cloud.normals is None else cloud.normals
-        inst = np.concatenate(
-            [np.asarray(a, np.float32).reshape(n, 3) for a in (cloud.positions, cloud.colors, normals)], axis=1
-        )
+        columns = (cloud.positions, cloud.colors, normals, point_curvature(cloud.positions, cloud.normals))
+        inst = np.concatenate([np.asarray(a, np.float32).reshape(n, -1) for a in columns], axis=1)
         vbo = self.ctx.buffer(np.ascontiguousarray(inst, dtype="f4").tobytes())
+        prog, names = self.splat_program, ("center", "color", "normal", "curvature")
         vao = self.ctx.vertex_array(
-            self.splat_program,
-            [
-                (self._quad, "3f", "position"),
-                (
-                    vbo,
-                    _layout(self.splat_program, ("center", "color", "normal")) + "/i",
-                    *_active(self.splat_program, ("center", "color", "normal")),
-                ),
-            ],
+            prog,
+            [(self._patch, "3f", "position"), (vbo, _layout(prog, names, (3, 3, 3, 1)) + "/i", *_active(prog, names))],
+            index_buffer=self._patch_index,
+            index_element_size=4,
         )
         return self._store(cloud, arrays, (vao, vbo))[0]
 
