@@ -2,7 +2,7 @@
  * Viewer entry point. URL parameters:
  *   ?count=N            stress scene: N people (static and dynamic) on a grid
  *   ?xr-emulator=quest3 emulate a Meta Quest 3 with iwer (a real immersive-vr session, no headset)
- *   ?mode=points        vanilla THREE.Points (?mode=instanced: splats on instanced quads)
+ *   ?mode=points        vanilla THREE.Points (?mode=instanced: splats on instanced patches)
  *   ?shadows=0          start with blob shadows off
  *   ?size=WxH           fixed canvas size (tests, benchmarks)
  *   ?scene=URL          load this scene JSON instead of scene.json; ?scene=none loads nothing

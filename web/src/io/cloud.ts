@@ -16,13 +16,16 @@ export interface CloudData {
   frame?: string;
   /** sensor position when the file gives one: file frame on read, world frame after normalisation */
   viewpoint?: [number, number, number] | null;
+  /** splat/curvature.ts pointCurvature per point (1/m), what bends its splat: set by the worker,
+   * or by CloudBuffers for clouds made in the page */
+  curvature?: Float32Array;
   /** cloudSpacing of the normalised positions (m), set by the worker */
   spacing?: number;
   /** the orientation and units the worker applied (to reuse on a sequence's later frames) */
   normalisation?: Normalisation;
   /** true when the worker estimated the normals (the file had none) */
   normalsEstimated?: boolean;
-  /** ms the worker spent per stage (downloadMs, parseMs, normaliseMs, gridMs, normalsMs, spacingMs) */
+  /** ms the worker spent per stage (downloadMs, parseMs, normaliseMs, gridMs, normalsMs, spacingMs, curvatureMs) */
   timings?: Record<string, number>;
 }
 

@@ -3,7 +3,8 @@
  * points load without freezing the page. Per file: download, parse (PLY or PCD, by the
  * file's magic, then its extension), normalise (io/normalise.ts: up axis, units, a sensor
  * capture stood on its lowest point), estimate normals when the file has none (or all
- * zero, as 3DGS PLYs store; io/normals.ts), measure the spacing (splat/spacing.ts).
+ * zero, as 3DGS PLYs store; io/normals.ts), measure the spacing (splat/spacing.ts) and each
+ * point's curvature (splat/curvature.ts).
  * Messages:
  *   in:  { id, url | buffer, name, up?, units?, normalisation? }   normalisation: reuse a
  *        decided transform (a sequence's later frames) instead of choosing one
@@ -71,6 +72,7 @@ self.onmessage = async (ev: MessageEvent<CloudRequest>) => {
     report(1);
     const transfer: Transferable[] = [cloud.positions.buffer, cloud.colors.buffer];
     if (cloud.normals) transfer.push(cloud.normals.buffer);
+    if (cloud.curvature) transfer.push(cloud.curvature.buffer);
     post({ id, type: 'done', cloud }, transfer);
   } catch (err) {
     const known = err instanceof PlyError || err instanceof PcdError;

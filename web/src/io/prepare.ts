@@ -1,6 +1,6 @@
 /**
  * The worker's pipeline, importable anywhere (unit tests run it in node): parse a PLY
- * or PCD, then normalise, estimate missing normals and measure the spacing.
+ * or PCD, then normalise, estimate missing normals, measure the spacing and each point's curvature.
  */
 import type { CloudData } from './cloud';
 import { KnnGrid } from './knn';
@@ -14,6 +14,7 @@ import {
 import { estimateNormals } from './normals';
 import { isPcd, parsePcd } from './pcd';
 import { parsePly } from './ply';
+import { pointCurvature } from '../splat/curvature';
 import { cloudSpacing } from '../splat/spacing';
 
 /** PLY or PCD: the magic decides, the extension breaks the tie (a PLY error otherwise). */
@@ -24,7 +25,7 @@ export function parseCloud(buffer: ArrayBuffer, name: string, onProgress?: (f: n
   return parsePly(buffer, name, onProgress);
 }
 
-/** Normalise, estimate missing normals, measure spacing: what every loaded cloud goes through. */
+/** Normalise, estimate missing normals, measure spacing and curvature: what every loaded cloud goes through. */
 export function prepareCloud(
   cloud: CloudData,
   opts: { up?: UpChoice; units?: UnitsChoice; normalisation?: Normalisation },
@@ -47,6 +48,16 @@ export function prepareCloud(
   const t3 = performance.now();
   cloud.spacing = cloudSpacing(cloud.positions, grid);
   const t4 = performance.now();
-  cloud.timings = { ...cloud.timings, normaliseMs: t1 - t0, gridMs: t2 - t1, normalsMs: t3 - t2, spacingMs: t4 - t3 };
+  // from the normalised positions and the normals drawn: what the shader bends by, in metres
+  cloud.curvature = pointCurvature(cloud.positions, cloud.normals, grid);
+  const t5 = performance.now();
+  cloud.timings = {
+    ...cloud.timings,
+    normaliseMs: t1 - t0,
+    gridMs: t2 - t1,
+    normalsMs: t3 - t2,
+    spacingMs: t4 - t3,
+    curvatureMs: t5 - t4,
+  };
   return cloud;
 }

@@ -8,9 +8,16 @@ import type { Mesh, PointsMaterial } from 'three';
 import { densityScale } from '../splat/spacing';
 import { splatSize, type SplatParams } from '../splat/params';
 import { pointsMaterial } from './PointsCloud';
+import type { QuadsGeometry } from './QuadsGeometry';
+import type { SplatGeometry } from './SplatGeometry';
 import { SplatMaterial } from './SplatMaterial';
 
 export class Materials {
+  /**
+   * Triangle pairs the splat meshes drew beyond one per point since the last reset: a bent patch
+   * has (PATCH - 1)^2, so the stats, which count pairs, still count points.
+   */
+  static extraPairs = 0;
   params: SplatParams;
   readonly splat: SplatMaterial;
   readonly points: PointsMaterial;
@@ -41,6 +48,8 @@ export class Materials {
    */
   bindDensity(mesh: Mesh, spacing: () => number): void {
     mesh.onBeforeRender = () => {
+      const g = mesh.geometry as Partial<QuadsGeometry | SplatGeometry>;
+      if (g.side && g.cloud) Materials.extraPairs += ((g.side - 1) ** 2 - 1) * g.cloud.count;
       const m = mesh.material as SplatMaterial;
       if (!m.uniforms?.u_density) return;
       m.uniforms.u_density.value = densityScale(this.params, spacing());

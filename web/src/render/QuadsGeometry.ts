@@ -1,54 +1,64 @@
 /**
  * QuadsGeometry: the viewer's default splat draw path, without instancing. Every
- * point becomes 4 vertices that repeat its center/color/normal, with the corner
- * in `position`, and 6 indices: the same attributes splat.vert reads, now per
- * vertex, so the same GLSL draws it unchanged. 4x the vertex memory of the
- * instanced path (192 bytes per point), 4-20x faster (measured: SplatGeometry.ts).
+ * point becomes an n x n patch (render/patch.ts: n = 2, the plain square, for flat
+ * splats; n = PATCH for bent ones) whose n^2 vertices repeat its center/color/normal/
+ * curvature, with the patch corner in `position`: the same attributes splat.vert reads,
+ * now per vertex, so the same GLSL draws it unchanged. 52 bytes per vertex plus the
+ * indices: 232 bytes per point flat, 1 KB bent (~1 GB at 1 M points, hence
+ * CloudBuffers' EXPANDED_BENT_MAX); 4-20x faster than instancing on SwiftShader
+ * (measured: SplatGeometry.ts).
  */
 import { BufferAttribute, BufferGeometry, Sphere, Vector3 } from 'three';
 import type { CloudData } from '../io/cloud';
 import { boundsOf } from '../io/cloud';
+import { patchGrid } from './patch';
 import type { SkinData } from './SplatGeometry';
-
-const CORNERS = [-1, -1, 1, -1, -1, 1, 1, 1];
 
 export class QuadsGeometry extends BufferGeometry {
   constructor(
     readonly cloud: CloudData,
     skin?: SkinData,
+    /** vertices per side of each point's patch */
+    readonly side = 2,
   ) {
     super();
     const n = cloud.count;
-    const position = new Float32Array(12 * n);
-    const center = new Float32Array(12 * n);
-    const color = new Float32Array(12 * n);
-    const normal = new Float32Array(12 * n);
-    const index = new Uint32Array(6 * n);
+    const { corners, triangles } = patchGrid(side);
+    const m = side * side;
+    const t = triangles.length;
+    const position = new Float32Array(3 * m * n);
+    const center = new Float32Array(3 * m * n);
+    const color = new Float32Array(3 * m * n);
+    const normal = new Float32Array(3 * m * n);
+    const curvature = new Float32Array(m * n);
+    const index = new Uint32Array(t * n);
     for (let i = 0; i < n; i++) {
-      for (let k = 0; k < 4; k++) {
-        const v = 4 * i + k;
-        position[3 * v] = CORNERS[2 * k];
-        position[3 * v + 1] = CORNERS[2 * k + 1];
-        for (let c = 0; c < 3; c++) {
-          center[3 * v + c] = cloud.positions[3 * i + c];
-          color[3 * v + c] = cloud.colors[3 * i + c];
-          normal[3 * v + c] = cloud.normals ? cloud.normals[3 * i + c] : 0;
+      const k = cloud.curvature ? cloud.curvature[i] : 0;
+      for (let v = m * i, c = 0; c < m; c++, v++) {
+        position[3 * v] = corners[3 * c];
+        position[3 * v + 1] = corners[3 * c + 1];
+        for (let a = 0; a < 3; a++) {
+          center[3 * v + a] = cloud.positions[3 * i + a];
+          color[3 * v + a] = cloud.colors[3 * i + a];
+          normal[3 * v + a] = cloud.normals ? cloud.normals[3 * i + a] : 0;
         }
+        curvature[v] = k;
       }
-      index.set([4 * i, 4 * i + 1, 4 * i + 2, 4 * i + 2, 4 * i + 1, 4 * i + 3], 6 * i);
+      for (let j = 0; j < t; j++) index[t * i + j] = m * i + triangles[j];
     }
     this.setAttribute('position', new BufferAttribute(position, 3));
     this.setAttribute('center', new BufferAttribute(center, 3));
     this.setAttribute('color', new BufferAttribute(color, 3));
     this.setAttribute('normal', new BufferAttribute(normal, 3));
+    this.setAttribute('curvature', new BufferAttribute(curvature, 1));
     this.setIndex(new BufferAttribute(index, 1));
     if (skin) {
-      const joints = new Float32Array(16 * n);
-      const weights = new Float32Array(16 * n);
+      const joints = new Float32Array(4 * m * n);
+      const weights = new Float32Array(4 * m * n);
       for (let i = 0; i < n; i++) {
-        for (let k = 0; k < 4; k++) {
-          joints.set(skin.joints.subarray(4 * i, 4 * i + 4), 16 * i + 4 * k);
-          weights.set(skin.weights.subarray(4 * i, 4 * i + 4), 16 * i + 4 * k);
+        for (let c = 0; c < m; c++) {
+          joints.set(skin.joints.subarray(4 * i, 4 * i + 4), 4 * (m * i + c));
+          weights.set(skin.weights.subarray(4 * i, 4 * i + 4), 4 * (m * i + c));
         }
       }
       this.setAttribute('skinIndex', new BufferAttribute(joints, 4));

@@ -31,6 +31,11 @@ export interface SplatParams {
   shape: SplatShape;
   /** `normal`: face the point normal, back faces culled; `camera`: billboard. */
   orient: SplatOrient;
+  /**
+   * Bend each normal-facing splat over a sphere of its point's curvature (splat/curvature.ts),
+   * so that it stays inside the silhouette of a limb; off: flat squares.
+   */
+  bend: boolean;
   /** Blinn-Phong with a directional light. */
   lighting: boolean;
   /** Direction towards the light, world space. */
@@ -62,6 +67,7 @@ export function defaultSplatParams(): SplatParams {
     scale: 1.0,
     shape: 'square',
     orient: 'normal',
+    bend: true,
     lighting: false,
     light_dir: [0.3, 0.8, 0.5],
     ambient: 0.35,
@@ -92,6 +98,9 @@ export function validate(p: SplatParams): void {
   if (p.law !== 'inverse' && p.law !== 'poly') throw new Error(`unknown size law '${p.law}'`);
   if (p.shape !== 'square' && p.shape !== 'disk') throw new Error(`unknown splat shape '${p.shape}'`);
   if (p.orient !== 'normal' && p.orient !== 'camera') throw new Error(`unknown orient '${p.orient}'`);
+  for (const k of ['bend', 'lighting'] as const) {
+    if (typeof p[k] !== 'boolean') throw new Error(`${k} must be true or false, got ${JSON.stringify(p[k])}`);
+  }
   if (p.law === 'poly' && !(p.a > 0 && p.a <= p.b)) {
     throw new Error(`poly law needs 0 < a <= b, got a=${p.a}, b=${p.b}`);
   }

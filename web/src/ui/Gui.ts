@@ -94,6 +94,7 @@ export class Gui {
     law.add(p, 'scale', 0.1, 4, 0.05).name('point size ×').onChange(apply);
     law.add(p, 'shape', ['square', 'disk']).onChange(apply);
     law.add(p, 'orient', ['normal', 'camera']).onChange(apply);
+    law.add(p, 'bend').name('bend to surface').onChange(apply);
     lit.add(p, 'lighting').onChange(apply);
     const dir = { x: p.light_dir[0], y: p.light_dir[1], z: p.light_dir[2] };
     for (const k of ['x', 'y', 'z'] as const) {

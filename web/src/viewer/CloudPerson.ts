@@ -19,7 +19,7 @@ export class CloudPerson implements Person {
     private owner = true,
   ) {
     this.object.name = name;
-    this.splatMesh = new Mesh(buffers.quads, materials.splat);
+    this.splatMesh = new Mesh(buffers.splatGeometry(materials.params), materials.splat);
     materials.bindDensity(this.splatMesh, () => this.spacing);
     this.object.add(this.splatMesh);
   }
@@ -47,7 +47,7 @@ export class CloudPerson implements Person {
       this.object.add(this.pointsMesh);
     }
     this.splatMesh.visible = mode !== 'points';
-    this.splatMesh.geometry = mode === 'instanced' ? this.buffers.splat : this.buffers.quads;
+    this.splatMesh.geometry = this.buffers.splatGeometry(this.materials.params, mode === 'instanced');
     if (this.pointsMesh) this.pointsMesh.visible = mode === 'points';
   }
 

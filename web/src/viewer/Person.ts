@@ -2,8 +2,9 @@
 import type { Object3D } from 'three';
 
 /**
- * splat: the splat shader on expanded quads (the default: fastest, see SplatGeometry.ts);
- * instanced: the same shader on one instanced quad per point (render.py's draw);
+ * splat: the splat shader on expanded patches (the default: fastest, see SplatGeometry.ts;
+ * instanced for bent splats of big clouds, CloudBuffers.EXPANDED_BENT_MAX);
+ * instanced: the same shader on one instanced patch per point (render.py's draw);
  * points: vanilla THREE.Points, for comparison.
  */
 export type DrawMode = 'splat' | 'instanced' | 'points';
@@ -23,6 +24,7 @@ export interface Person {
   bounds(): { min: number[]; max: number[]; center: number[] };
   /** advance animation to `time` seconds (dt: seconds since the last frame) */
   update(time: number, dt: number): void;
+  /** also called again when SplatParams.bend or orient change (the geometry may too) */
   setMode(mode: DrawMode): void;
   /** a new person drawing the same data (shared GPU buffers where possible) */
   clone(): Person;

@@ -27,7 +27,7 @@ export class SequencePerson implements Person {
     this.object.name = name;
     const first = sequence.current();
     if (!first) throw new Error(`${name}: no frame loaded`);
-    this.splatMesh = new Mesh(first.quads, materials.splat);
+    this.splatMesh = new Mesh(first.splatGeometry(materials.params), materials.splat);
     materials.bindDensity(this.splatMesh, () => this.spacing);
     this.pointsMesh = new PointsCloud(first.points, materials.points);
     this.pointsMesh.visible = false;
@@ -54,7 +54,7 @@ export class SequencePerson implements Person {
 
   private show(b: CloudBuffers) {
     this.shown = b;
-    this.splatMesh.geometry = this.mode === 'instanced' ? b.splat : b.quads;
+    this.splatMesh.geometry = b.splatGeometry(this.materials.params, this.mode === 'instanced');
     if (this.mode === 'points') this.pointsMesh.geometry = b.points;
   }
 

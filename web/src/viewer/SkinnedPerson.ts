@@ -7,11 +7,13 @@
  * corners, blended, top 4 kept and renormalised). Every frame the animation
  * mixer poses the skeleton and the vertex shader (splat.vert, `SKINNING`) skins
  * each point from three's bone texture: no CPU work per point. Drawn on expanded
- * quads, the fastest splat path (see render/SplatGeometry.ts).
+ * patches, the fastest splat path (see render/SplatGeometry.ts), bent by each point's
+ * curvature at the rest pose (measured once over all parts, world units).
  */
 import {
   AnimationMixer,
   Group,
+  Matrix3,
   Matrix4,
   Mesh,
   MeshBasicMaterial,
@@ -28,16 +30,17 @@ import { GLTFLoader } from 'three/examples/jsm/loaders/GLTFLoader.js';
 import * as SkeletonUtils from 'three/examples/jsm/utils/SkeletonUtils.js';
 import type { CloudData } from '../io/cloud';
 import type { Materials } from '../render/Materials';
-import { QuadsGeometry } from '../render/QuadsGeometry';
 import type { SkinData } from '../render/SplatGeometry';
 import type { SplatMaterial } from '../render/SplatMaterial';
 import { rng } from '../scene/mannequin';
+import { pointCurvature } from '../splat/curvature';
 import { cloudSpacing } from '../splat/spacing';
+import { CloudBuffers } from './CloudBuffers';
 import type { DrawMode, Person } from './Person';
 
 interface SampledPart {
   meshName: string;
-  geometry: QuadsGeometry;
+  buffers: CloudBuffers;
   skinned: boolean;
   count: number;
   positions: Float32Array;
@@ -77,23 +80,40 @@ export async function loadSkinnedPerson(
     left -= n;
     return sampleMesh(m, n, 1 + i);
   });
+  const world = worldSamples(meshes, parts);
+  // curvature over all parts together (neighbours across seams), per world metre as the shader bends
+  const curvature = pointCurvature(world.positions, world.normals);
+  let o = 0;
+  for (const p of parts) {
+    p.buffers.cloud.curvature = curvature.slice(o, o + p.count);
+    o += p.count;
+  }
   progress?.(1);
-  return new SkinnedPerson(name, root, gltf.animations, parts, materials, 0, spacingOf(meshes, parts));
+  return new SkinnedPerson(name, root, gltf.animations, parts, materials, 0, cloudSpacing(world.positions));
 }
 
-/** cloudSpacing of the bind-pose samples of every part, in world units (the node transforms applied). */
-function spacingOf(meshes: Mesh[], parts: SampledPart[]): number {
-  const all = new Float32Array(parts.reduce((s, p) => s + 3 * p.count, 0));
+/** The bind-pose samples of every part in world units (the node transforms applied). */
+function worldSamples(meshes: Mesh[], parts: SampledPart[]): { positions: Float32Array; normals: Float32Array } {
+  const total = parts.reduce((s, p) => s + 3 * p.count, 0);
+  const positions = new Float32Array(total),
+    normals = new Float32Array(total);
   const v = new Vector3();
+  const nm = new Matrix3();
   let o = 0;
   parts.forEach((p, i) => {
+    const src = p.buffers.cloud.normals as Float32Array;
+    nm.getNormalMatrix(meshes[i].matrixWorld);
     for (let j = 0; j < p.count; j++, o += 3) {
       v.fromArray(p.positions, 3 * j)
         .applyMatrix4(meshes[i].matrixWorld)
-        .toArray(all, o);
+        .toArray(positions, o);
+      v.fromArray(src, 3 * j)
+        .applyMatrix3(nm)
+        .normalize()
+        .toArray(normals, o);
     }
   });
-  return cloudSpacing(all);
+  return { positions, normals };
 }
 
 function meshArea(m: Mesh): number {
@@ -227,7 +247,7 @@ function sampleMesh(m: Mesh, n: number, seed: number): SampledPart {
   }
   const cloud: CloudData = { count: n, positions, colors, normals };
   const skin: SkinData | undefined = skinned ? { joints, weights } : undefined;
-  return { meshName: m.name || m.uuid, geometry: new QuadsGeometry(cloud, skin), skinned, count: n, positions };
+  return { meshName: m.name || m.uuid, buffers: new CloudBuffers(cloud, skin), skinned, count: n, positions };
 }
 
 /** Barycentric blend of the corners' joint weights; the 4 largest kept, renormalised. */
@@ -284,7 +304,7 @@ export class SkinnedPerson implements Person {
     meshes.forEach((source, i) => {
       const part = parts[i];
       const material = part.skinned ? materials.skinnedMaterial() : null;
-      const mesh = new Mesh(part.geometry, material ?? materials.splat);
+      const mesh = new Mesh(part.buffers.splatGeometry(materials.params), material ?? materials.splat);
       materials.bindDensity(mesh, () => this.spacing);
       mesh.frustumCulled = false; // skinned points move outside their bind-pose bounds
       // the splats replace the mesh: drawn as its child (same model matrix), the mesh itself hidden
@@ -353,8 +373,12 @@ export class SkinnedPerson implements Person {
   }
 
   setMode(mode: DrawMode) {
-    // THREE.Points cannot be skinned with the splat's per-point weights: skinned people stay splats
-    for (const s of this.splats) s.mesh.visible = true;
+    // THREE.Points cannot be skinned with the splat's per-point weights: skinned people stay splats,
+    // on the geometry SplatParams.bend asks for
+    this.splats.forEach((s, i) => {
+      s.mesh.visible = true;
+      s.mesh.geometry = this.parts[i].buffers.splatGeometry(this.materials.params);
+    });
     void mode;
   }
 

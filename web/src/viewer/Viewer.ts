@@ -113,7 +113,10 @@ export class Viewer {
   // --- configuration -------------------------------------------------------------
   setParams(p: SplatParams) {
     validate(p);
+    const old = this.materials.params;
     this.materials.setParams(p);
+    // bent splats draw on patches, flat ones on plain squares: the people pick their geometry again
+    if (p.bend !== old.bend || p.orient !== old.orient) this.setMode(this.mode);
     this.applyBackground();
   }
 
@@ -263,6 +266,7 @@ export class Viewer {
     r.info.reset();
     r.info.autoReset = false;
     BlobShadow.drawn = 0;
+    Materials.extraPairs = 0;
     if (!enhancer) {
       r.render(this.scene, this.camera);
       this.opaqueAlpha();
@@ -350,10 +354,10 @@ export class Viewer {
     if (scissor) gl.enable(gl.SCISSOR_TEST);
   }
 
-  /** splat quads are 2 triangles, points 1 point; blob shadows (2 triangles each) are not points */
+  /** a flat splat is 2 triangles (a bent one's extra pairs: Materials.extraPairs), points 1 point; blob shadows (2 triangles each) are not points */
   private countDrawn(): number {
     const info = this.renderer.info.render;
-    return Math.round(info.triangles / 2) - BlobShadow.drawn + info.points;
+    return Math.round(info.triangles / 2) - BlobShadow.drawn - Materials.extraPairs + info.points;
   }
 
   private outputSize() {

@@ -40,9 +40,9 @@ describe('broken PLY', () => {
     const shown = await v.page.locator('#messages .msg').allTextContents();
     expect(shown.some((t) => t.includes('broken.ply'))).toBe(true);
     // the frame loop is still running and the good person is drawn
+    // (a deadline, not a fixed wait: a loaded 2-core machine may take longer than 0.4 s for a frame)
     const before = state.frames;
-    await v.page.waitForTimeout(400);
-    expect((await v.page.evaluate(() => window.pointlift.state())).frames).toBeGreaterThan(before);
+    await v.page.waitForFunction((b) => window.pointlift.state().frames > b, before, { timeout: 10000 });
     await v.page.evaluate(() => window.pointlift.setCamera({ eye: [0, 0.9, 3], target: [0, 0.9, 0] }));
     expect(foreground(await v.pixels()).count).toBeGreaterThan(100);
     expect(v.errors).toEqual([]);
@@ -66,7 +66,9 @@ describe('PLY sequence', () => {
   });
 
   it('plays and advances frames', async () => {
-    await v.page.evaluate(() => window.pointlift.sequence({ fps: 20, loop: true, play: true }));
+    // 10 fps: a frame advances the playhead by at most dt (clamped to 0.1 s) x fps = 1 frame, so slow
+    // SwiftShader frames (bent splats: ~0.1-0.2 s) cannot alias to 0, 2, 0, 2 of the 4-frame loop
+    await v.page.evaluate(() => window.pointlift.sequence({ fps: 10, loop: true, play: true }));
     const seen = new Set<number>();
     for (let i = 0; i < 30 && seen.size < 3; i++) {
       seen.add((await v.page.evaluate(() => window.pointlift.state())).people[0].frame as number);

@@ -56,7 +56,25 @@ const CASES: {
     eye: [0.2, 1.6, 0.9],
     target: [0, 1.5, 0],
     fov: 50,
-    params: { ...DENSE, lighting: true },
+    // flat: bent, the two rasterisers break this view's many near depth ties between overlapping
+    // squares differently (29.7 dB bent, 30.5 flat); the forearm case below holds bent close-ups
+    params: { ...DENSE, lighting: true, bend: false },
+  },
+  {
+    name: 'flat splats (bend off)',
+    eye: [0.5, 1.2, 2.2],
+    target: [0, 0.95, 0],
+    fov: 50,
+    params: { ...DENSE, bend: false },
+  },
+  {
+    // the forearm and hand (radii 3.5-4 cm) fill the frame: bent and flat splats differ most at
+    // their silhouettes, so this only matches if the viewer bends by Python's curvature
+    name: 'bent splats, close up on a forearm and hand',
+    eye: [0.45, 0.95, 0.3],
+    target: [0.26, 0.9, 0.03],
+    fov: 40,
+    params: { ...DENSE, scale: 1.6 },
   },
 ];
 
@@ -132,6 +150,21 @@ describe('renderer parity (viewer vs Python)', () => {
     const db = psnr(inst.data, quads.data);
     console.log(`instanced vs quads: ${db.toFixed(1)} dB`);
     expect(db).toBeGreaterThanOrEqual(45);
+  });
+
+  it('flat splats do not match the bent forearm (bending is what that case checks)', async () => {
+    const i = CASES.findIndex((c) => c.name.startsWith('bent splats'));
+    const c = CASES[i];
+    await v.page.evaluate(
+      ({ c, p }) => {
+        window.pointlift.setParams(p);
+        window.pointlift.setCamera({ eye: c.eye, target: c.target, fov: c.fov });
+      },
+      { c, p: { ...defaultSplatParams(), ...c.params, bend: false } },
+    );
+    const db = psnr((await v.pixels()).data, refs[i]);
+    console.log(`flat vs bent forearm: ${db.toFixed(1)} dB`);
+    expect(db).toBeLessThan(30);
   });
 
   it('a different camera does not match (the test can fail)', async () => {

@@ -1,0 +1,49 @@
+#!/usr/bin/env node
+/**
+ * Frame time of flat vs bent splats (SplatParams.bend) on the expanded and instanced
+ * draw paths, one person of 10 k and 100 k points at 2 m, headless Chromium on
+ * SwiftShader like viewer.mjs (whose flags and timing it reuses). Serve web/dist first:
+ *   .venv/bin/python -c "from pointlift.serve import *; make_server(Site(default_dist()), port=8765).serve_forever()" &
+ *   node web/bench/bent.mjs http://127.0.0.1:8765/ [--counts 10000,100000]
+ * Prints one JSON object on stdout, a line per case on stderr.
+ */
+import { mkdtempSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { chromium } from 'playwright-core';
+
+const url = process.argv[2];
+const countsArg = process.argv.includes('--counts') ? process.argv[process.argv.indexOf('--counts') + 1] : '10000,100000';
+const counts = countsArg.split(',').map(Number);
+const args = ['--no-sandbox', '--disable-background-networking', '--disable-component-update', '--disable-sync',
+  '--no-first-run', '--disable-quic', '--disable-dev-shm-usage', '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
+  '--ignore-gpu-blocklist'];
+const dir = mkdtempSync(join(tmpdir(), 'pointlift-bench-'));
+const ctx = await chromium.launchPersistentContext(dir, { executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium', headless: true, args });
+try {
+  const page = await ctx.newPage();
+  await page.goto(`${url}?scene=none&gui=0&shadows=0&size=640x480`);
+  await page.waitForFunction(() => window.pointlift?.ready === true, null, { timeout: 60000 });
+  const rows = [];
+  for (const count of counts) {
+    for (const bend of [false, true]) {
+      for (const mode of ['splat', 'instanced']) {
+        const r = await page.evaluate(({ count, bend, mode }) => {
+          const api = window.pointlift;
+          api.setLooping(false);
+          api.loadSynthetic(count, 1);
+          api.setParams({ bend });
+          api.setMode(mode);
+          api.setCamera({ eye: [0, 1.2, 2.0], target: [0, 0.9, 0] });
+          return api.timeFrames(20, 2, 6000);
+        }, { count, bend, mode });
+        rows.push({ count, bend, mode, ...r });
+        process.stderr.write(`${count} points, bend ${bend}, ${mode}: ${r.medianMs.toFixed(1)} ms (${r.frames} frames)\n`);
+      }
+    }
+  }
+  console.log(JSON.stringify({ rows }));
+} finally {
+  await ctx.close();
+  rmSync(dir, { recursive: true, force: true });
+}
