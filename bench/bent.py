@@ -119,7 +119,8 @@ def run() -> dict:
         "notes": [
             f"{n} views per density ({sets[False].manifest.size[0]} px; the test people of scripts/train_default.sh, "
             "1-6 m), drawn from the same clouds and cameras as flat squares (bend off) and bent ones (the default); "
-            f"model {MODEL.relative_to(REPO)} as shipped (not retrained on bent splats); ST-LPIPS alex and 1-SSIM against "
+            f"model {MODEL.relative_to(REPO)}, trained on {'bent' if meta['splat'].get('bend') else 'flat'} splats; "
+            "ST-LPIPS alex and 1-SSIM against "
             "the dense target, as pointlift eval scores them",
             "×flat input: over the flat input on the same views (what the viewer drew before); ×own input: the model "
             "over the input it was given (the model card's ratio)",
