@@ -7,19 +7,12 @@
  *   node web/bench/bent.mjs http://127.0.0.1:8765/ [--counts 10000,100000]
  * Prints one JSON object on stdout, a line per case on stderr.
  */
-import { mkdtempSync, rmSync } from 'node:fs';
-import { tmpdir } from 'node:os';
-import { join } from 'node:path';
-import { chromium } from 'playwright-core';
+import { launchBrowser } from './browser.mjs';
 
 const url = process.argv[2];
 const countsArg = process.argv.includes('--counts') ? process.argv[process.argv.indexOf('--counts') + 1] : '10000,100000';
 const counts = countsArg.split(',').map(Number);
-const args = ['--no-sandbox', '--disable-background-networking', '--disable-component-update', '--disable-sync',
-  '--no-first-run', '--disable-quic', '--disable-dev-shm-usage', '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
-  '--ignore-gpu-blocklist'];
-const dir = mkdtempSync(join(tmpdir(), 'pointlift-bench-'));
-const ctx = await chromium.launchPersistentContext(dir, { executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium', headless: true, args });
+const { ctx, close } = await launchBrowser();
 try {
   const page = await ctx.newPage();
   await page.goto(`${url}?scene=none&gui=0&shadows=0&size=640x480`);
@@ -44,6 +37,5 @@ try {
   }
   console.log(JSON.stringify({ rows }));
 } finally {
-  await ctx.close();
-  rmSync(dir, { recursive: true, force: true });
+  await close();
 }

@@ -12,18 +12,13 @@
  * mins: each cloud's lowest corner as Python reads the file; should the viewer place the cloud
  * elsewhere, the cameras move with it (and OUT reports the offset).
  */
-import { mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
-import { tmpdir } from 'node:os';
+import { readFileSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
-import { chromium } from 'playwright-core';
+import { launchBrowser } from './browser.mjs';
 
 const [url, jobPath, outPath] = process.argv.slice(2);
 const job = JSON.parse(readFileSync(jobPath, 'utf8'));
-const args = ['--no-sandbox', '--disable-background-networking', '--disable-component-update', '--disable-sync',
-  '--no-first-run', '--disable-quic', '--disable-dev-shm-usage', '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
-  '--ignore-gpu-blocklist'];
-const dir = mkdtempSync(join(tmpdir(), 'pointlift-bench-'));
-const ctx = await chromium.launchPersistentContext(dir, { executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium', headless: true, args });
+const { ctx, close } = await launchBrowser();
 try {
   const page = await ctx.newPage();
   await page.goto(`${url}?scene=none&gui=0&shadows=0&size=${job.width}x${job.height}`);
@@ -77,6 +72,5 @@ try {
   }
   writeFileSync(outPath, JSON.stringify({ gl, clouds }));
 } finally {
-  await ctx.close();
-  rmSync(dir, { recursive: true, force: true });
+  await close();
 }

@@ -6,16 +6,10 @@
  * spacing), the wall time and the frames the page drew meanwhile. Prints one JSON object.
  *   node web/bench/loading.mjs URL
  */
-import { mkdtempSync, rmSync } from 'node:fs';
-import { tmpdir } from 'node:os';
-import { join } from 'node:path';
-import { chromium } from 'playwright-core';
+import { launchBrowser } from './browser.mjs';
 
 const url = process.argv[2];
-const args = ['--no-sandbox', '--disable-background-networking', '--disable-component-update', '--disable-sync',
-  '--no-first-run', '--disable-quic', '--disable-dev-shm-usage', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'];
-const dir = mkdtempSync(join(tmpdir(), 'pointlift-bench-'));
-const ctx = await chromium.launchPersistentContext(dir, { executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium', headless: true, args });
+const { ctx, close } = await launchBrowser({ ignoreGpuBlocklist: false });
 try {
   const page = await ctx.newPage();
   await page.goto(`${url}?scene=none&gui=0&shadows=0&size=64x48&mode=points`);
@@ -36,6 +30,5 @@ try {
   }
   console.log(JSON.stringify({ rows }));
 } finally {
-  await ctx.close();
-  rmSync(dir, { recursive: true, force: true });
+  await close();
 }

@@ -5,20 +5,14 @@
  * point counts and for 1 vs 30 people. Prints one JSON object on stdout.
  *   node web/bench/viewer.mjs URL [--quick] [--size WxH]
  */
-import { mkdtempSync, rmSync } from 'node:fs';
-import { tmpdir } from 'node:os';
 import { join } from 'node:path';
-import { chromium } from 'playwright-core';
+import { launchBrowser } from './browser.mjs';
 
 const url = process.argv[2];
 const quick = process.argv.includes('--quick');
 const sizeArg = process.argv[process.argv.indexOf('--size') + 1];
 const [W, H] = (process.argv.includes('--size') ? sizeArg : '640x480').split('x').map(Number);
-const args = ['--no-sandbox', '--disable-background-networking', '--disable-component-update', '--disable-sync',
-  '--no-first-run', '--disable-quic', '--disable-dev-shm-usage', '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
-  '--ignore-gpu-blocklist'];
-const dir = mkdtempSync(join(tmpdir(), 'pointlift-bench-'));
-const ctx = await chromium.launchPersistentContext(dir, { executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium', headless: true, args });
+const { ctx, close } = await launchBrowser();
 try {
   const page = await ctx.newPage();
   await page.goto(`${url}?scene=none&gui=0&shadows=0&size=${W}x${H}`);
@@ -50,6 +44,5 @@ try {
   }
   console.log(JSON.stringify({ gl, width: W, height: H, rows }));
 } finally {
-  await ctx.close();
-  rmSync(dir, { recursive: true, force: true });
+  await close();
 }
