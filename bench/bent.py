@@ -37,16 +37,18 @@ IMAGES = (
 )
 
 
-def views(work: Path, bend: bool) -> Path:
-    size, per_depth = ("256", "1") if QUICK else ("720", "2")
-    out = work / f"density_{size}_{per_depth}_{'bent' if bend else 'flat'}"
+def views(work: Path, name: str, splat: dict, per_depth: int = 2) -> Path:
+    """The test people at every level, drawn with ``splat`` over the SplatParams defaults (made once,
+    seed 1: the same clouds and cameras for any ``splat``)."""
+    size, per_depth = (256, 1) if QUICK else (720, per_depth)
+    out = work / f"density_{size}_{per_depth}_{name}"
     if not (out / "manifest.json").exists():
-        splat = work / f"{out.name}.json"
-        splat.parent.mkdir(parents=True, exist_ok=True)
-        splat.write_text(json.dumps({"bend": bend}))
+        params = work / f"{out.name}.json"
+        params.parent.mkdir(parents=True, exist_ok=True)
+        params.write_text(json.dumps(splat))
         people = [_path(n) for n in script_default("TEST_SUBJECTS").split(",")]
-        pl("generate", *people, "--out", str(out), "--size", size, "--views-per-depth", per_depth, "--seed", "1",
-           "--points-levels", ",".join(map(str, LEVELS)), "--splat", str(splat), "--no-progress")  # fmt: skip
+        pl("generate", *people, "--out", str(out), "--size", str(size), "--views-per-depth", str(per_depth), "--seed", "1",
+           "--points-levels", ",".join(map(str, LEVELS)), "--splat", str(params), "--no-progress")  # fmt: skip
     return out
 
 
@@ -63,7 +65,10 @@ def run() -> dict:
     work = REPO / ".cache" / "bench_bent"
     meta = read_metadata(MODEL)
     chans = max(4, data_channels(meta))
-    sets = {bend: PairDataset(views(work, bend), None, channels=chans) for bend in (False, True)}
+    sets = {
+        bend: PairDataset(views(work, "bent" if bend else "flat", {"bend": bend}), None, channels=chans)
+        for bend in (False, True)
+    }
     sess = ort.InferenceSession(str(MODEL), providers=["CPUExecutionProvider"])
     s = int(meta.get("stride", 1))
     stlpips = M.get("stlpips_alex")

@@ -147,6 +147,12 @@ def _attributes(
     return pos, normal, np.clip(rgb, 0, 1).astype(np.float32), alpha, skin
 
 
+def triangle_areas(part: MeshPart) -> np.ndarray:
+    """The area of each of ``part``'s triangles (m², float64)."""
+    v = part.positions[part.faces].astype(np.float64)
+    return 0.5 * np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1)
+
+
 def sample_surface(mesh: Mesh, n: int, seed: int = 0) -> PointCloud:
     """``n`` area-weighted surface samples of ``mesh`` (see the module docstring)."""
     if n <= 0:
@@ -157,8 +163,7 @@ def sample_surface(mesh: Mesh, n: int, seed: int = 0) -> PointCloud:
     areas: list[np.ndarray] = []
     owners: list[np.ndarray] = []
     for i, p in enumerate(parts):
-        v = p.positions[p.faces].astype(np.float64)
-        areas.append(0.5 * np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1))
+        areas.append(triangle_areas(p))
         owners.append(np.full(len(p.faces), i))
     area = np.concatenate(areas)
     owner = np.concatenate(owners)
