@@ -10,7 +10,11 @@ could at best hold, each on the target's own outline (no spill, no holes):
   low-pass of the surface at the cloud's sampling rate, better than a real cloud, whose point
   colours are point samples and alias;
 - the same, blocky (nearest): each footprint one flat colour, as the splats draw it;
-- at half the spacing: what 4x the points could carry.
+- at half the spacing: what 4x the points could carry;
+
+and one reconstruction that needs no oracle: the input's colours smoothed over half a footprint
+(a Gaussian of sigma = spacing / 2 over the covered pixels), what averaging the aliased samples
+recovers.
 
 Each is scored as `pointlift eval` scores (ST-LPIPS alex and 1-SSIM against the dense target) over
 the raw (bent) input of the same view, beside the shipped model over the same input (the model
@@ -34,10 +38,16 @@ import torch.nn.functional as F
 
 from _variants import REPO, _path
 from bent import views
-from spill import MODEL
+from spill import MODEL, level_views
 
 LEVELS = (10_000, 30_000)
-IMAGES = ("model", "footprint average", "footprint average, blocky", "footprint average at half the spacing")
+IMAGES = (
+    "model",
+    "footprint average",
+    "footprint average, blocky",
+    "footprint average at half the spacing",
+    "input smoothed over half a footprint (no oracle)",
+)
 
 
 def surface_area(name: str) -> float:
@@ -69,6 +79,22 @@ def footprint(target: torch.Tensor, person: torch.Tensor, edge: float, mode: str
     return up[..., :h, :w] * person + target * (1 - person)
 
 
+def smoothed(image: torch.Tensor, covered: torch.Tensor, sigma: float) -> torch.Tensor:
+    """``image`` blurred by a Gaussian of ``sigma`` px over the covered pixels only (normalised
+    convolution: the background does not bleed in); uncovered pixels as they were."""
+    r = max(1, int(3 * sigma))
+    t = torch.arange(-r, r + 1, dtype=torch.float32)
+    g = torch.exp(-(t**2) / (2 * sigma**2))
+    g = g / g.sum()
+
+    def blur(a: torch.Tensor) -> torch.Tensor:
+        c = a.shape[1]
+        a = F.conv2d(F.pad(a, (r, r, 0, 0), mode="replicate"), g.view(1, 1, 1, -1).repeat(c, 1, 1, 1), groups=c)
+        return F.conv2d(F.pad(a, (0, 0, r, r), mode="replicate"), g.view(1, 1, -1, 1).repeat(c, 1, 1, 1), groups=c)
+
+    return torch.where(covered > 0, blur(image * covered) / blur(covered).clamp_min(1e-6), image)
+
+
 def run() -> dict:
     import onnxruntime as ort
 
@@ -77,32 +103,28 @@ def run() -> dict:
     from pointlift.export import run_onnx
     from pointlift.model_meta import data_channels, read_metadata
     from pointlift.nn import metrics as M
-    from pointlift.nn.arch import crop_to_stride, rgb_of
+    from pointlift.nn.arch import rgb_of
 
     meta = read_metadata(MODEL)
-    pairs = PairDataset(
-        views(REPO / ".cache" / "bench_bent", "bent", {"bend": True}), None, channels=data_channels(meta)
-    )
+    chans = max(4, data_channels(meta))  # the splat code says which pixels a splat covers
+    pairs = PairDataset(views(REPO / ".cache" / "bench_bent", "bent", {"bend": True}), None, channels=chans)
     sess = ort.InferenceSession(str(MODEL), providers=["CPUExecutionProvider"])
     s = int(meta.get("stride", 1))
     stlpips = M.get("stlpips_alex")
     areas = {name: surface_area(name) for name in sorted({v.subject for v in pairs.views})}
     scores: dict[tuple[int, str, str], list[tuple[float, float]]] = {}
     with torch.no_grad():
-        for i, view in enumerate(pairs.views):
-            if view.points not in LEVELS:
-                continue
-            sample = pairs[i]
-            x = crop_to_stride(sample["input"], s)[None]
-            y = crop_to_stride(sample["target"], s)[None]
-            person = (crop_to_stride(sample["mask"], s)[None] > 0.5).float()
+        for view, x, y, inside in level_views(pairs, LEVELS, s):
+            person = inside.float()
+            covered = (x[:, 3:4] > 0).float()
             edge = view.intrinsics[0][0] * math.sqrt(areas[view.subject] / view.points) / view.depth
             images = {
                 "input": rgb_of(x),
-                "model": rgb_of(run_onnx(sess, x, meta)),
+                "model": rgb_of(run_onnx(sess, x[:, : data_channels(meta)], meta)),
                 "footprint average": footprint(y, person, edge, "bilinear"),
                 "footprint average, blocky": footprint(y, person, edge, "nearest"),
                 "footprint average at half the spacing": footprint(y, person, edge / 2, "bilinear"),
+                "input smoothed over half a footprint (no oracle)": smoothed(rgb_of(x), covered, max(0.3, edge / 2)),
             }
             for name, img in images.items():
                 score = (float(stlpips(img, y)[0]), float(M.one_minus_ssim(img, y)[0]))

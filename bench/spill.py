@@ -75,6 +75,18 @@ def score(scores: Scores, points: int, images: dict[str, torch.Tensor], target: 
         )
 
 
+def level_views(pairs, levels, stride: int):
+    """(view, input, target, person) of each view of ``pairs`` at one of ``levels`` points: the
+    input (RGB + splat code) and target as 1CHW cut to ``stride``, person the target's mask (bool)."""
+    from pointlift.nn.arch import crop_to_stride
+
+    for i, view in enumerate(pairs.views):
+        if view.points in levels:
+            sample = pairs[i]
+            yield (view, crop_to_stride(sample["input"], stride)[None], crop_to_stride(sample["target"], stride)[None],
+                   crop_to_stride(sample["mask"], stride)[None] > 0.5)  # fmt: skip
+
+
 def ratio_rows(scores: Scores, points: int) -> list[dict]:
     """A row per image of one density: its mean ST-LPIPS and 1-SSIM / the raw input's on the same views."""
     base = np.mean(scores[(points, "raw input")], axis=0)
@@ -93,7 +105,7 @@ def run() -> dict:
     from pointlift.export import run_onnx
     from pointlift.model_meta import data_channels, read_metadata
     from pointlift.nn import metrics as M
-    from pointlift.nn.arch import crop_to_stride, rgb_of
+    from pointlift.nn.arch import rgb_of
 
     data = eval_set(REPO / ".cache" / "bench_spill")
     meta = read_metadata(MODEL)
@@ -104,13 +116,7 @@ def run() -> dict:
     scores: Scores = {}
     share: dict[int, list[tuple[float, float]]] = {}
     with torch.no_grad():
-        for i, view in enumerate(pairs.views):
-            if view.points not in LEVELS:
-                continue
-            sample = pairs[i]
-            x = crop_to_stride(sample["input"], s)[None]
-            y = crop_to_stride(sample["target"], s)[None]
-            person = crop_to_stride(sample["mask"], s)[None] > 0.5
+        for view, x, y, person in level_views(pairs, LEVELS, s):
             rgb, covered = x[:, :3], x[:, 3:4] > 0
             white = torch.ones_like(rgb)
             out = rgb_of(run_onnx(sess, x[:, : data_channels(meta)], meta))

@@ -14,33 +14,14 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
-import threading
-from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+from _web import run_web_bench
 
 
 def run() -> dict:
-    from pointlift.serve import Site, default_dist, make_server
-
     quick = os.environ.get("POINTLIFT_BENCH_QUICK") == "1"
-    site = Site(default_dist())
-    server = make_server(site, port=0)
-    thread = threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.1}, daemon=True)
-    thread.start()
-    url = f"http://127.0.0.1:{server.server_address[1]}/"
-    try:
-        cmd = ["node", str(REPO / "web" / "bench" / "viewer.mjs"), url, "--size", "640x480"]
-        if quick:
-            cmd.append("--quick")
-        done = subprocess.run(cmd, cwd=REPO / "web", capture_output=True, text=True, timeout=3600)
-        if done.returncode != 0:
-            raise RuntimeError(f"viewer bench failed: {done.stderr.strip()[-2000:]}")
-        result = json.loads(done.stdout.strip().splitlines()[-1])
-    finally:
-        server.shutdown()
-        server.server_close()
+    stdout = run_web_bench("viewer.mjs", "--size", "640x480", *(["--quick"] if quick else []))
+    result = json.loads(stdout.strip().splitlines()[-1])
 
     rows = []
     for r in result["rows"]:

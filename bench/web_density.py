@@ -23,11 +23,12 @@ import json
 import os
 import subprocess
 import tempfile
-import threading
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+
+from _web import run_web_bench
 
 REPO = Path(__file__).resolve().parents[1]
 QUICK = os.environ.get("POINTLIFT_BENCH_QUICK") == "1"
@@ -71,26 +72,8 @@ def _sample(out: Path) -> list[Path]:
 
 
 def _viewer(files: list[Path], job: dict, tmp: Path) -> dict:
-    from pointlift.serve import Site, default_dist, make_server
-
     (tmp / "job.json").write_text(json.dumps(job))
-    server = make_server(Site(default_dist(), files), port=0)
-    thread = threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.1}, daemon=True)
-    thread.start()
-    try:
-        cmd = [
-            "node",
-            str(REPO / "web" / "bench" / "density.mjs"),
-            f"http://127.0.0.1:{server.server_address[1]}/",
-            str(tmp / "job.json"),
-            str(tmp / "viewer.json"),
-        ]
-        done = subprocess.run(cmd, cwd=REPO / "web", capture_output=True, text=True, timeout=1800)
-        if done.returncode != 0:
-            raise RuntimeError(f"density viewer bench failed: {done.stderr.strip()[-2000:]}")
-    finally:
-        server.shutdown()
-        server.server_close()
+    run_web_bench("density.mjs", str(tmp / "job.json"), str(tmp / "viewer.json"), files=files, timeout=1800)
     return json.loads((tmp / "viewer.json").read_text())
 
 

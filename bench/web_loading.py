@@ -15,9 +15,10 @@ import json
 import os
 import subprocess
 import tempfile
-import threading
 import time
 from pathlib import Path
+
+from _web import run_web_bench
 
 REPO = Path(__file__).resolve().parents[1]
 REAL = Path(os.environ.get("POINTLIFT_REAL", REPO.parent / "shared" / "data" / "real")) / "pcl_grabber_sequence"
@@ -69,24 +70,11 @@ def _fixtures(out: Path, quick: bool) -> list[Path]:
 
 
 def run() -> dict:
-    from pointlift.serve import Site, default_dist, make_server
-
     quick = os.environ.get("POINTLIFT_BENCH_QUICK") == "1"
     with tempfile.TemporaryDirectory(prefix="pointlift-bench-") as tmp:
         files = _fixtures(Path(tmp), quick)
         python = {f.name: _python_ms(f) for f in files}
-        server = make_server(Site(default_dist(), files), port=0)
-        thread = threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.1}, daemon=True)
-        thread.start()
-        try:
-            cmd = ["node", str(REPO / "web" / "bench" / "loading.mjs"), f"http://127.0.0.1:{server.server_address[1]}/"]
-            done = subprocess.run(cmd, cwd=REPO / "web", capture_output=True, text=True, timeout=1800)
-            if done.returncode != 0:
-                raise RuntimeError(f"loading bench failed: {done.stderr.strip()[-2000:]}")
-            web = json.loads(done.stdout.strip().splitlines()[-1])["rows"]
-        finally:
-            server.shutdown()
-            server.server_close()
+        web = json.loads(run_web_bench("loading.mjs", files=files, timeout=1800).strip().splitlines()[-1])["rows"]
     rows = []
     for w in web:
         py = python[w["name"]]

@@ -16,9 +16,9 @@ uniform float u_density; // the cloud's point spacing / SplatParams.spacing (1: 
 uniform int u_orient;   // 0: face the normal (back faces culled), 1: face the camera
 uniform float u_bend;   // 1: bend each splat over its point's curvature, 0: flat (SplatParams.bend)
 
-// A splat is a PATCH x PATCH grid of vertices (the hosts build it: corners in [-1, 1]^2, two
-// triangles per cell), so that it can bend to the surface; flat, it is the plain square.
-const float PATCH = 4.0;
+// A splat is a grid of SplatParams.patch x patch vertices (the hosts build it: corners in
+// [-1, 1]^2, two triangles per cell), so that it can bend to the surface; flat, it is the plain
+// 2 x 2 square.
 
 // Per vertex: the patch corner in [-1, 1]^2 (named `position` because three.js
 // draws as many vertices as its position attribute holds). Per instance: the point.

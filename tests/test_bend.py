@@ -9,7 +9,7 @@ from pointlift.assets.types import PointCloud
 from pointlift.data.cameras import Camera, look_at
 from pointlift.splat.curvature import point_curvature
 from pointlift.splat.params import SplatParams
-from pointlift.splat.render import PATCH, Renderer, patch_grid
+from pointlift.splat.render import Renderer, patch_grid
 
 
 def sphere(n, radius, seed=0):
@@ -50,9 +50,10 @@ def test_non_finite_points_get_zero_and_leave_the_others_alone():
     assert k[5] == 0 and np.allclose(np.delete(k, 5), 10, rtol=1e-3)
 
 
-def test_patch_grid_tiles_the_square_once():
-    corners, tris = patch_grid()
-    assert len(corners) == PATCH * PATCH and len(tris) == 2 * (PATCH - 1) ** 2
+@pytest.mark.parametrize("side", [2, 3, 4, 8])
+def test_patch_grid_tiles_the_square_once(side):
+    corners, tris = patch_grid(side)
+    assert len(corners) == side * side and len(tris) == 2 * (side - 1) ** 2
     assert corners[:, :2].min() == -1 and corners[:, :2].max() == 1 and not corners[:, 2].any()
     a, b, c = (corners[tris[:, i], :2] for i in range(3))
     area = 0.5 * ((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
@@ -86,13 +87,26 @@ def test_bent_splats_stay_inside_the_silhouette_flat_squares_spill(renderer):
     assert (bent & inside).sum() >= 0.97 * inside.sum()  # and no holes in it
 
 
-def test_a_flat_cloud_draws_the_same_bent_or_not(renderer):
+def test_coarser_patches_never_spill_but_cover_less(renderer):
+    """A bent splat's corners lie on the sphere, so any patch stays inside the ball's silhouette; a
+    coarse one cuts more of the cap off with its chords (2 x 2: the square's 4 corners bent in)."""
+    law = SplatParams(law="inverse", lam=0.15, spacing=0)
+    cover = {}
+    for patch in (2, 3, 4, 8):
+        bent, inside = limb_view(renderer, SplatParams(**{**law.to_dict(), "patch": patch}))
+        assert (bent & ~inside).sum() <= 0.02 * inside.sum()
+        cover[patch] = (bent & inside).sum() / inside.sum()
+    assert 0.6 < cover[2] < 0.9 < cover[3] <= cover[4] <= cover[8]
+
+
+@pytest.mark.parametrize("patch", [2, 3, 4])
+def test_a_flat_cloud_draws_the_same_bent_or_not(renderer, patch):
     rng = np.random.default_rng(3)
     p = np.c_[rng.uniform(-0.3, 0.3, (400, 2)), np.zeros(400)].astype(np.float32)
     n = np.tile(np.float32([0.3, 0.2, 0.93]), (400, 1))
     n /= np.linalg.norm(n[0])
     c = rng.uniform(0, 1, (400, 3)).astype(np.float32)
     cam = Camera(look_at((0.2, 0.1, 1.5), (0, 0, 0)), 96, 96)
-    a = renderer.render_cloud(PointCloud(p, c, n), cam, SplatParams())
-    b = renderer.render_cloud(PointCloud(p, c, n), cam, SplatParams(bend=False))
+    a = renderer.render_cloud(PointCloud(p, c, n), cam, SplatParams(patch=patch))
+    b = renderer.render_cloud(PointCloud(p, c, n), cam, SplatParams(bend=False, patch=patch))
     assert np.array_equal(a.data, b.data)

@@ -72,6 +72,10 @@ def _invalid_params() -> list[dict]:
         {"spacing": -0.001},
         {"bend": "yes"},
         {"lighting": 1},
+        {"patch": 1},
+        {"patch": 9},
+        {"patch": 2.5},
+        {"patch": True},
     ]
     out = []
     for b in bad:

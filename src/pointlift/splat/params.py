@@ -59,6 +59,8 @@ def splat_code(r: float) -> float:
 
 LAWS = ("inverse", "poly")
 SHAPES = ("square", "disk")
+PATCHES = (2, 8)
+"""The smallest and the largest ``patch``."""
 DEFAULT_SPACING = 0.0056
 """Median ``cloud_spacing`` (m) of 100 k surface samples of the 16 MakeHuman people
 (4.2-7.2 mm per person; bench/density.py re-measures it)."""
@@ -91,6 +93,11 @@ class SplatParams:
     bend: bool = True
     """Bend each normal-facing splat over a sphere of its point's curvature (``splat.curvature``),
     so that it stays inside the silhouette of a limb; off: flat squares."""
+    patch: int = 4
+    """Vertices per side of a bent splat (``bend``), its cost on a GPU: 4 (18 triangles), 3 (8) or 2
+    (the square's own 2, its corners bent in: as cheap as flat). With the default model 3 scores within
+    2-4 % of 4, 2 between 4 and flat squares (bench/patch.py). The viewer draws flat splats as the
+    plain square."""
     lighting: bool = False
     """Blinn-Phong with a directional light (off: colours as stored)."""
     light_dir: list = field(default_factory=lambda: [0.3, 0.8, 0.5])
@@ -117,6 +124,10 @@ class SplatParams:
         for name in ("bend", "lighting"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")
+        if not (
+            isinstance(self.patch, int) and not isinstance(self.patch, bool) and PATCHES[0] <= self.patch <= PATCHES[1]
+        ):
+            raise ValueError(f"patch must be a whole number from {PATCHES[0]} to {PATCHES[1]}, got {self.patch!r}")
         if self.law == "poly" and not (0 < self.a <= self.b):
             raise ValueError(f"poly law needs 0 < a <= b, got a={self.a}, b={self.b}")
         if not (isinstance(self.spacing, (int, float)) and math.isfinite(self.spacing) and self.spacing >= 0):

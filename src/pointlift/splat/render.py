@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import PointliftError
-from ..shaders import shader_constant, shader_source
+from ..shaders import shader_source
 from .curvature import point_curvature
 from .params import SplatParams
 from .spacing import cloud_spacing, density_scale
@@ -49,11 +49,8 @@ if TYPE_CHECKING:
     from ..assets.types import Mesh, MeshPart, PointCloud
     from ..data.cameras import Camera
 
-PATCH = int(shader_constant("splat.vert", "PATCH"))
-"""Vertices per side of a splat's patch (``shaders/splat.vert``: a grid it can bend)."""
 
-
-def patch_grid(n: int = PATCH) -> tuple[np.ndarray, np.ndarray]:
+def patch_grid(n: int) -> tuple[np.ndarray, np.ndarray]:
     """A splat's patch: (n * n, 3) float32 corners in [-1, 1]^2 (row-major, x fastest; z = 0) and
     (2 (n - 1)^2, 3) uint32 triangles, two per cell, counter-clockwise seen from the normal."""
     u = np.linspace(-1.0, 1.0, n)
@@ -173,9 +170,7 @@ class Renderer:
         self.mesh_program = self.ctx.program(
             vertex_shader=shader_source("mesh.vert"), fragment_shader=shader_source("mesh.frag")
         )
-        corners, triangles = patch_grid()
-        self._patch = self.ctx.buffer(corners.tobytes())
-        self._patch_index = self.ctx.buffer(triangles.tobytes())
+        self._patches: dict[int, tuple[moderngl.Buffer, moderngl.Buffer]] = {}  # n -> patch_grid(n) corners, triangles
         self._white = self.ctx.texture((1, 1), 4, b"\xff\xff\xff\xff")
         self._fbo: moderngl.Framebuffer | None = None
         self._fbo_size: tuple[int, int] | None = None  # set together with _fbo
@@ -219,7 +214,9 @@ class Renderer:
                 _set(prog, "u_bend", 1.0 if params.bend else 0.0)
                 _set(prog, "u_shape", 0 if params.shape == "square" else 1)
                 self._set_lighting(prog, params)
-                self._cloud_vao(cloud).render(self._gl.TRIANGLES, instances=len(cloud))
+                # flat or bent, the same patch: on flat ground a bent splat draws the same bytes (the viewer
+                # draws flat ones as the plain 2 x 2 square, which differs only where depths tie)
+                self._cloud_vao(cloud, params.patch).render(self._gl.TRIANGLES, instances=len(cloud))
             return self._finish()
 
     def render_mesh(self, mesh: Mesh, camera: Camera, params: SplatParams | None = None) -> Frame:
@@ -279,6 +276,10 @@ class Renderer:
                 self._drop(key)
             for key in list(self._textures):
                 self._drop_texture(key)
+            for buffers in self._patches.values():
+                for buf in buffers:
+                    buf.release()
+            self._patches.clear()
             if self._fbo is not None:
                 for att in (*self._fbo.color_attachments, self._fbo.depth_attachment):
                     att.release()
@@ -385,24 +386,40 @@ class Renderer:
         if hit is not None and not self._released:
             self._trash.extend(hit[1])
 
-    def _cloud_vao(self, cloud):
+    def _patch(self, side: int) -> tuple[moderngl.Buffer, moderngl.Buffer]:
+        if side not in self._patches:
+            corners, triangles = patch_grid(side)
+            self._patches[side] = (self.ctx.buffer(corners.tobytes()), self.ctx.buffer(triangles.tobytes()))
+        return self._patches[side]
+
+    def _cloud_vao(self, cloud: PointCloud, side: int) -> moderngl.VertexArray:
+        """The cloud's instance buffer (uploaded once) drawn on patches of ``side`` x ``side``
+        vertices: one vertex array per side asked for, each tagged with it (``extra``)."""
         arrays = (cloud.positions, cloud.colors, cloud.normals)
-        hit = self._lookup(cloud, arrays)
-        if hit is not None:
-            return hit[0]
-        n = len(cloud)
-        normals = np.zeros((n, 3), np.float32) if cloud.normals is None else cloud.normals
-        columns = (cloud.positions, cloud.colors, normals, point_curvature(cloud.positions, cloud.normals))
-        inst = np.concatenate([np.asarray(a, np.float32).reshape(n, -1) for a in columns], axis=1)
-        vbo = self.ctx.buffer(np.ascontiguousarray(inst, dtype="f4").tobytes())
+        objects = self._lookup(cloud, arrays)
+        if objects is None:
+            n = len(cloud)
+            normals = np.zeros((n, 3), np.float32) if cloud.normals is None else cloud.normals
+            columns = (cloud.positions, cloud.colors, normals, point_curvature(cloud.positions, cloud.normals))
+            inst = np.concatenate([np.asarray(a, np.float32).reshape(n, -1) for a in columns], axis=1)
+            objects = self._store(cloud, arrays, [self.ctx.buffer(np.ascontiguousarray(inst, dtype="f4").tobytes())])
+        for vao in objects[1:]:
+            if vao.extra == side:
+                return vao
+        corners, triangles = self._patch(side)
         prog, names = self.splat_program, ("center", "color", "normal", "curvature")
         vao = self.ctx.vertex_array(
             prog,
-            [(self._patch, "3f", "position"), (vbo, _layout(prog, names, (3, 3, 3, 1)) + "/i", *_active(prog, names))],
-            index_buffer=self._patch_index,
+            [
+                (corners, "3f", "position"),
+                (objects[0], _layout(prog, names, (3, 3, 3, 1)) + "/i", *_active(prog, names)),
+            ],
+            index_buffer=triangles,
             index_element_size=4,
         )
-        return self._store(cloud, arrays, (vao, vbo))[0]
+        vao.extra = side
+        objects.append(vao)
+        return vao
 
     def _part_vao(self, part):
         arrays = (part.positions, part.faces, part.uvs, part.normals, part.colors, part.texture)

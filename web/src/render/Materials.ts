@@ -15,7 +15,7 @@ import { SplatMaterial } from './SplatMaterial';
 export class Materials {
   /**
    * Triangle pairs the splat meshes drew beyond one per point since the last reset: a bent patch
-   * has (PATCH - 1)^2, so the stats, which count pairs, still count points.
+   * has (SplatParams.patch - 1)^2, so the stats, which count pairs, still count points.
    */
   static extraPairs = 0;
   params: SplatParams;

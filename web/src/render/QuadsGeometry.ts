@@ -1,7 +1,7 @@
 /**
  * QuadsGeometry: the viewer's default splat draw path, without instancing. Every
  * point becomes an n x n patch (render/patch.ts: n = 2, the plain square, for flat
- * splats; n = PATCH for bent ones) whose n^2 vertices repeat its center/color/normal/
+ * splats; n = SplatParams.patch for bent ones) whose n^2 vertices repeat its center/color/normal/
  * curvature, with the patch corner in `position`: the same attributes splat.vert reads,
  * now per vertex, so the same GLSL draws it unchanged. 52 bytes per vertex plus the
  * indices: 232 bytes per point flat, 1 KB bent (~1 GB at 1 M points, hence

@@ -1,5 +1,5 @@
 /**
- * SplatGeometry: one instanced patch per point (render/patch.ts: PATCH x PATCH corners,
+ * SplatGeometry: one instanced patch per point (render/patch.ts: SplatParams.patch^2 corners,
  * or the plain 2 x 2 square for flat splats, + per-instance center, color, normal,
  * curvature): the Python renderer's draw call, kept as the `instanced` draw mode (parity
  * checks, GPUs where instancing wins) and drawing bent splats of big clouds, whose
@@ -22,7 +22,7 @@
 import { BufferAttribute, InstancedBufferAttribute, InstancedBufferGeometry, Sphere, Vector3 } from 'three';
 import type { CloudData } from '../io/cloud';
 import { boundsOf } from '../io/cloud';
-import { PATCH, patchGrid } from './patch';
+import { patchGrid } from './patch';
 
 export interface SkinData {
   /** 4 joint indices per point (float, as three's skinIndex) */
@@ -36,9 +36,9 @@ export class SplatGeometry extends InstancedBufferGeometry {
 
   constructor(
     cloud: CloudData,
-    skin?: SkinData,
+    skin: SkinData | undefined,
     /** vertices per side of each instance's patch */
-    readonly side = PATCH,
+    readonly side: number,
   ) {
     super();
     this.cloud = cloud;

@@ -1,19 +1,15 @@
 /**
- * A splat's patch: the PATCH x PATCH grid of vertices shaders/splat.vert bends over its
- * point's curvature, the web mirror of render.py's patch_grid (one grid for both hosts).
+ * A splat's patch: the SplatParams.patch x patch grid of vertices shaders/splat.vert bends over
+ * its point's curvature, the web mirror of render.py's patch_grid (one grid for both hosts).
  * A flat splat needs only the 2 x 2 grid, the plain square: the shader places the inner
- * vertices of an unbent patch on that square, so both draw the same pixels.
+ * vertices of an unbent patch on that square, so both draw the same pixels (up to depth ties).
  */
-import { shaderConstant } from './shaders';
-
-/** Vertices per side of a bendable patch, read from the shader (as render.py does). */
-export const PATCH = shaderConstant('splat.vert', 'PATCH');
 
 /**
  * An n x n patch: n^2 corners (xyz, z = 0) in [-1, 1]^2, row-major, x fastest, and
  * 2 (n - 1)^2 triangles, [a, a+1, a+n] and [a+n, a+1, a+n+1] for each cell's lower-left corner a.
  */
-export function patchGrid(n: number = PATCH): { corners: Float32Array; triangles: Uint32Array } {
+export function patchGrid(n: number): { corners: Float32Array; triangles: Uint32Array } {
   const corners = new Float32Array(3 * n * n);
   for (let y = 0; y < n; y++) {
     for (let x = 0; x < n; x++) {

@@ -44,10 +44,3 @@ export function shaderSource(name: string, defines: Record<string, string | numb
     .join('');
   return ES300_HEADER + lines + body;
 }
-
-/** The value of `const float NAME = ...;` in shaders/FILE (a contract the shader defines), as shaders.py shader_constant. */
-export function shaderConstant(file: string, name: string): number {
-  const m = new RegExp(`\\bconst\\s+float\\s+${name}\\s*=\\s*([-+0-9.eE]+)\\s*;`).exec(expand(file, new Set()));
-  if (!m) throw new Error(`shaders/${file}: no const float ${name}`);
-  return Number(m[1]);
-}

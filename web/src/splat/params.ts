@@ -36,6 +36,11 @@ export interface SplatParams {
    * so that it stays inside the silhouette of a limb; off: flat squares.
    */
   bend: boolean;
+  /**
+   * Vertices per side of a bent splat, its cost on a GPU: 4 (18 triangles), 3 (8) or 2 (the
+   * square's own 2, its corners bent in: as cheap as flat). bench/patch.py scores each.
+   */
+  patch: number;
   /** Blinn-Phong with a directional light. */
   lighting: boolean;
   /** Direction towards the light, world space. */
@@ -55,6 +60,9 @@ export interface SplatParams {
 /** Median spacing of 100 k surface samples of the training people (DEFAULT_SPACING in params.py). */
 export const DEFAULT_SPACING = 0.0056;
 
+/** The smallest and the largest SplatParams.patch (PATCHES in params.py). */
+export const PATCHES = [2, 8] as const;
+
 export function defaultSplatParams(): SplatParams {
   return {
     law: 'poly',
@@ -68,6 +76,7 @@ export function defaultSplatParams(): SplatParams {
     shape: 'square',
     orient: 'normal',
     bend: true,
+    patch: 4,
     lighting: false,
     light_dir: [0.3, 0.8, 0.5],
     ambient: 0.35,
@@ -100,6 +109,9 @@ export function validate(p: SplatParams): void {
   if (p.orient !== 'normal' && p.orient !== 'camera') throw new Error(`unknown orient '${p.orient}'`);
   for (const k of ['bend', 'lighting'] as const) {
     if (typeof p[k] !== 'boolean') throw new Error(`${k} must be true or false, got ${JSON.stringify(p[k])}`);
+  }
+  if (!Number.isInteger(p.patch) || p.patch < PATCHES[0] || p.patch > PATCHES[1]) {
+    throw new Error(`patch must be a whole number from ${PATCHES[0]} to ${PATCHES[1]}, got ${JSON.stringify(p.patch)}`);
   }
   if (p.law === 'poly' && !(p.a > 0 && p.a <= p.b)) {
     throw new Error(`poly law needs 0 < a <= b, got a=${p.a}, b=${p.b}`);

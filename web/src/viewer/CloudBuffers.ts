@@ -3,7 +3,6 @@ import type { BufferGeometry } from 'three';
 import type { CloudData } from '../io/cloud';
 import { boundsOf } from '../io/cloud';
 import { pointsGeometry } from '../render/PointsCloud';
-import { PATCH } from '../render/patch';
 import { QuadsGeometry } from '../render/QuadsGeometry';
 import { type SkinData, SplatGeometry } from '../render/SplatGeometry';
 import { pointCurvature } from '../splat/curvature';
@@ -50,8 +49,8 @@ export class CloudBuffers {
   }
 
   /** The splat geometry for `params`: expanded (the default) or `instanced` (always for big bent clouds). */
-  splatGeometry(params: Pick<SplatParams, 'bend' | 'orient'>, instanced = false): BufferGeometry {
-    const side = this.bends(params) ? PATCH : 2;
+  splatGeometry(params: Pick<SplatParams, 'bend' | 'orient' | 'patch'>, instanced = false): BufferGeometry {
+    const side = this.bends(params) ? params.patch : 2;
     if (instanced || (side > 2 && this.cloud.count > EXPANDED_BENT_MAX)) {
       const g = this.splatGeoms.get(side) ?? new SplatGeometry(this.cloud, this.skin, side);
       this.splatGeoms.set(side, g);

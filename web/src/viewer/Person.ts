@@ -24,7 +24,7 @@ export interface Person {
   bounds(): { min: number[]; max: number[]; center: number[] };
   /** advance animation to `time` seconds (dt: seconds since the last frame) */
   update(time: number, dt: number): void;
-  /** also called again when SplatParams.bend or orient change (the geometry may too) */
+  /** also called again when SplatParams.bend, orient or patch change (the geometry may too) */
   setMode(mode: DrawMode): void;
   /** a new person drawing the same data (shared GPU buffers where possible) */
   clone(): Person;

@@ -116,7 +116,7 @@ export class Viewer {
     const old = this.materials.params;
     this.materials.setParams(p);
     // bent splats draw on patches, flat ones on plain squares: the people pick their geometry again
-    if (p.bend !== old.bend || p.orient !== old.orient) this.setMode(this.mode);
+    if (p.bend !== old.bend || p.orient !== old.orient || p.patch !== old.patch) this.setMode(this.mode);
     this.applyBackground();
   }
 

@@ -76,6 +76,14 @@ const CASES: {
     fov: 40,
     params: { ...DENSE, scale: 1.6 },
   },
+  // the cheaper patches a headset may draw (SplatParams.patch): fewer vertices, the same bend
+  ...[3, 2].map((patch) => ({
+    name: `bent splats on ${patch} x ${patch} patches, the same forearm`,
+    eye: [0.45, 0.95, 0.3] as [number, number, number],
+    target: [0.26, 0.9, 0.03] as [number, number, number],
+    fov: 40,
+    params: { ...DENSE, scale: 1.6, patch },
+  })),
 ];
 
 describe('renderer parity (viewer vs Python)', () => {

@@ -1,6 +1,5 @@
 /** Which geometry a cloud's splats draw on: the plain square when flat, the patch when bent. */
 import { describe, expect, it } from 'vitest';
-import { PATCH } from '../../src/render/patch';
 import { QuadsGeometry } from '../../src/render/QuadsGeometry';
 import { SplatGeometry } from '../../src/render/SplatGeometry';
 import { mannequin } from '../../src/scene/mannequin';
@@ -9,6 +8,7 @@ import { defaultSplatParams } from '../../src/splat/params';
 import { CloudBuffers, EXPANDED_BENT_MAX } from '../../src/viewer/CloudBuffers';
 
 const p = defaultSplatParams();
+const PATCH = p.patch;
 
 describe('CloudBuffers', () => {
   it('bends with normals and bend on, facing the normal; measures the curvature on first use', () => {
@@ -39,6 +39,15 @@ describe('CloudBuffers', () => {
     const inst = b.splatGeometry(p, true) as SplatGeometry;
     expect(inst).toBeInstanceOf(SplatGeometry);
     expect([inst.side, inst.instanceCount, inst.getAttribute('curvature').count]).toEqual([PATCH, 500, 500]);
+  });
+
+  it('draws the patch SplatParams.patch asks for, the plain square bent at 2 (always expanded)', () => {
+    const b = new CloudBuffers(mannequin(EXPANDED_BENT_MAX + 1, 3));
+    const three = b.splatGeometry({ ...p, patch: 3 }, true) as SplatGeometry;
+    expect([three.side, three.index?.count]).toEqual([3, 6 * 4]);
+    const two = b.splatGeometry({ ...p, patch: 2 });
+    expect(two).toBeInstanceOf(QuadsGeometry);
+    expect(two).toBe(b.splatGeometry({ ...p, bend: false })); // one geometry: the shader bends it or not
   });
 
   it(`draws bent splats of clouds over ${EXPANDED_BENT_MAX} points instanced (1 KB a point expanded)`, () => {

@@ -1,26 +1,16 @@
 /** The splat's patch grid: render.py's patch_grid (corners row-major, x fastest; two triangles per cell). */
 import { describe, expect, it } from 'vitest';
-import { PATCH, patchGrid } from '../../src/render/patch';
-import { shaderConstant } from '../../src/render/shaders';
-import { V } from './vectors';
+import { patchGrid } from '../../src/render/patch';
 
 describe('splat patch', () => {
-  it('reads PATCH from the shader Python compiles', () => {
-    const m = /\bconst\s+float\s+PATCH\s*=\s*([-+0-9.eE]+)\s*;/.exec(V.shaders['splat.vert']);
-    expect(PATCH).toBe(Number(m?.[1]));
-    expect(shaderConstant('splat.vert', 'PATCH')).toBe(PATCH);
-    expect(() => shaderConstant('splat.vert', 'NOPE')).toThrow(/no const float NOPE/);
-  });
-
   it('2 x 2 is the plain square, drawn as two triangles', () => {
     const { corners, triangles } = patchGrid(2);
     expect([...corners]).toEqual([-1, -1, 0, 1, -1, 0, -1, 1, 0, 1, 1, 0]);
     expect([...triangles]).toEqual([0, 1, 2, 2, 1, 3]);
   });
 
-  it('PATCH x PATCH: an even grid on [-1, 1]^2, every cell covered once, counter-clockwise', () => {
-    const n = PATCH;
-    const { corners, triangles } = patchGrid();
+  it.each([2, 3, 4, 8])('%i x %i: an even grid on [-1, 1]^2, every cell covered once, counter-clockwise', (n) => {
+    const { corners, triangles } = patchGrid(n);
     expect(corners.length).toBe(3 * n * n);
     expect(triangles.length).toBe(6 * (n - 1) ** 2);
     for (let y = 0; y < n; y++) {
