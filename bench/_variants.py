@@ -12,6 +12,7 @@ datasets of people the training never sees). Budget: ``{PREFIX}_STEPS``; density
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import re
@@ -39,6 +40,15 @@ def script_default(var: str) -> str:
     return value[1:-1] if len(value) > 1 and value[0] == value[-1] == "'" else value  # '{"json": 1}': bash's quotes
 
 
+def splat_tag(overrides: dict | None = None) -> str:
+    """8 hex digits of the splat parameters a data set is drawn with (the SplatParams defaults
+    under ``overrides``): part of each cached data set's folder name, so that a changed default
+    (bent splats, another size law) draws a new set instead of reusing the old one unseen."""
+    from pointlift.splat.params import SplatParams
+
+    return hashlib.sha1(SplatParams.from_dict(overrides or {}).to_json().encode()).hexdigest()[:8]
+
+
 def pl(*args: str) -> None:
     exe = REPO / ".venv/bin/pointlift"
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "pointlift.cli"]
@@ -58,7 +68,7 @@ def datasets(prefix: str, work: Path) -> tuple[Path, Path]:
     data = os.environ.get(f"{prefix}_DATA")
     size, views = ("64", "1") if QUICK else ("256", "6")
     if not data:
-        data = str(work / f"pairs_{size}")
+        data = str(work / f"pairs_{size}_{splat_tag()}")
         pl("generate", *map(_path, TRAIN_PEOPLE + VAL), "--out", data, "--size", size, "--views-per-depth", views,
            *VARY, "--pair-step", "2")  # fmt: skip
     return Path(data), evaluation_sets(prefix, work)
@@ -69,7 +79,7 @@ def evaluation_sets(prefix: str, work: Path) -> Path:
     ev = os.environ.get(f"{prefix}_EVAL")
     size = "64" if QUICK else "256"
     if not ev:
-        ev = str(work / f"eval_{size}")
+        ev = str(work / f"eval_{size}_{splat_tag()}")
         people = list(map(_path, TEST))
         pl("generate", *people, "--out", f"{ev}/density", "--size", size, "--views-per-depth", "2" if QUICK else "3",
            "--seed", "1", "--points-levels", "10000,30000,100000,300000")  # fmt: skip

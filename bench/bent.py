@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from _variants import QUICK, REPO, _path, pl, script_default
+from _variants import QUICK, REPO, _path, pl, script_default, splat_tag
 from spill import MODEL
 
 LEVELS = (10_000, 30_000, 100_000, 300_000)
@@ -41,7 +41,7 @@ def views(work: Path, name: str, splat: dict, per_depth: int = 2) -> Path:
     """The test people at every level, drawn with ``splat`` over the SplatParams defaults (made once,
     seed 1: the same clouds and cameras for any ``splat``)."""
     size, per_depth = (256, 1) if QUICK else (720, per_depth)
-    out = work / f"density_{size}_{per_depth}_{name}"
+    out = work / f"density_{size}_{per_depth}_{name}_{splat_tag(splat)}"
     if not (out / "manifest.json").exists():
         params = work / f"{out.name}.json"
         params.parent.mkdir(parents=True, exist_ok=True)

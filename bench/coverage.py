@@ -51,7 +51,7 @@ import torch.nn as nn
 import torch.nn.functional as F
 from spill import LEVELS, MODEL, Scores, eval_set, ratio_rows, score
 
-from _variants import HUMANS, QUICK, REPO, _path, pl, script_default
+from _variants import HUMANS, QUICK, REPO, _path, pl, script_default, splat_tag
 
 STEPS = int(os.environ.get("POINTLIFT_COVERAGE_STEPS", "4" if QUICK else "3000"))
 CROP, BATCH, LR = (32, 2, 2e-3) if QUICK else (128, 8, 2e-3)
@@ -101,7 +101,7 @@ def training_pairs(work: Path) -> Path:
     if os.environ.get("POINTLIFT_COVERAGE_DATA"):
         return Path(os.environ["POINTLIFT_COVERAGE_DATA"])
     size, views = ("64", "1") if QUICK else ("512", "6")
-    out = work / f"train_{size}_{views}"
+    out = work / f"train_{size}_{views}_{splat_tag()}"
     if not (out / "manifest.json").exists():
         held = set(script_default("TEST_SUBJECTS").split(",")) | set(script_default("VAL_SUBJECTS").split(","))
         names = sorted(p.name for p in (HUMANS / "makehuman").iterdir() if p.is_dir())

@@ -31,7 +31,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from _variants import QUICK, REPO, _path, pl, script_default
+from _variants import QUICK, REPO, _path, pl, script_default, splat_tag
 
 MODEL = Path(os.environ.get("POINTLIFT_SPILL_MODEL", REPO / "models/default/model.onnx"))
 LEVELS = (10000, 30000)
@@ -43,7 +43,7 @@ def eval_set(work: Path) -> Path:
     if os.environ.get("POINTLIFT_SPILL_EVAL"):
         return Path(os.environ["POINTLIFT_SPILL_EVAL"])
     size, views = ("256", "1") if QUICK else ("720", "2")
-    out = work / f"density_{size}_{views}"
+    out = work / f"density_{size}_{views}_{splat_tag()}"
     if not (out / "manifest.json").exists():
         people = [_path(n) for n in script_default("TEST_SUBJECTS").split(",")]
         pl("generate", *people, "--out", str(out), "--size", size, "--views-per-depth", views, "--seed", "1",

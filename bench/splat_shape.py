@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _variants import QUICK, REPO, _path, pl
+from _variants import QUICK, REPO, _path, pl, splat_tag
 
 from pointlift.evaluate import density_key
 
@@ -42,7 +42,7 @@ METRICS = ["l1", "ssim", "stlpips_alex"]
 
 def _render(work: Path, name: str, fields: dict) -> Path:
     size, views = ("64", "1") if QUICK else ("720", os.environ.get("POINTLIFT_SHAPE_VIEWS", "2"))
-    out = work / f"{size}_{views}" / name.split(" (")[0].replace(" ", "_")
+    out = work / f"{size}_{views}" / f"{name.split(' (')[0].replace(' ', '_')}_{splat_tag(fields)}"
     params = out.with_suffix(".json")
     params.parent.mkdir(parents=True, exist_ok=True)
     params.write_text(json.dumps(fields))

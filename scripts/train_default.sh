@@ -276,6 +276,8 @@ if int(e["WALKERS"]):
         f"(`--time-range 0,1.2 --frame-dt {e['WALK_DT']}`); training only\n"
     )
 
+side = man.splat.get('patch', 4)
+bent = f", bent over each point's curvature on {side} x {side} patches" if man.splat.get("bend") else ""
 card = f"""# pointlift default model (`model.onnx`)
 
 Architecture **{info['arch']}** ({info['params']:,} parameters, stride {info.get('stride', 8)}), input {layout}, output RGB in [0, 1],
@@ -321,7 +323,7 @@ the mean over the four (`pointlift.validation.density_ratio`):
 - training subjects: {', '.join(info['train_subjects'])}
 - validation (checkpoint choice): {', '.join(info['val_subjects'])}
 - test (evaluation and monitoring only, never trained on or used for a choice): {', '.join(ev['subjects'])}
-- input density: {json.dumps(man.input_points)}; splats drawn as {man.splat.get('shape', 'square')}s{', bent over each point' + chr(39) + 's curvature' if man.splat.get('bend') else ''} (all splat parameters are in the model metadata, `pointlift.splat`)
+- input density: {json.dumps(man.input_points)}; splats drawn as {man.splat.get('shape', 'square')}s{bent} (all splat parameters are in the model metadata, `pointlift.splat`)
 - sources and licences: see ../shared/data/humans/README.md (CC0 / CC-BY); the pairs themselves are not shipped
 
 ## Training
