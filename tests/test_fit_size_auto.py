@@ -79,22 +79,23 @@ def test_sphere_sizes_meet_coverage_at_every_depth_and_are_minimal(renderer, ori
     assert [r.depth for r in results] == list(DEPTHS)
     for r in results:
         assert r.reached
-        # check independently: render the found size again at every view
-        stats = [
+        # check independently: render the found size again at every view, as flat squares (the search's)
+        flat_params = constant_size(replace(params, bend=False), r.size)
+        flat = [
+            coverage_spill(renderer.render_cloud(cloud, c, flat_params).mask, t)
+            for c, t in zip(cams[r.depth], targets[r.depth])
+        ]
+        assert min(s[0] for s in flat) >= COVERAGE
+        assert r.coverage == pytest.approx(min(s[0] for s in flat))
+        assert 0 <= r.spill < 1.0
+        # bent round the ball (SplatParams.bend), normal-facing splats spill no more than flat ones
+        bent = [
             coverage_spill(renderer.render_cloud(cloud, c, constant_size(params, r.size)).mask, t)
             for c, t in zip(cams[r.depth], targets[r.depth])
         ]
-        assert min(s[0] for s in stats) >= COVERAGE
-        assert r.coverage == pytest.approx(min(s[0] for s in stats))
-        assert 0 <= r.spill < 1.0
-        # bent round the ball (SplatParams.bend), normal-facing splats spill no more than flat ones
-        flat = [
-            coverage_spill(renderer.render_cloud(cloud, c, replace(constant_size(params, r.size), bend=False)).mask, t)
-            for c, t in zip(cams[r.depth], targets[r.depth])
-        ]
-        assert sum(s[1] for s in stats) <= sum(s[1] for s in flat)
+        assert sum(s[1] for s in bent) <= sum(s[1] for s in flat)
         # 1 % smaller no longer covers some view: the bisection found the smallest size
-        smaller = constant_size(params, r.size / 1.0101)
+        smaller = constant_size(replace(params, bend=False), r.size / 1.0101)
         assert (
             min(
                 coverage_spill(renderer.render_cloud(cloud, c, smaller).mask, t)[0]

@@ -6,6 +6,9 @@ each camera distance finds the smallest world size whose splats cover the dense
 target (the mesh outline, or the full cloud splatted with --target-splat) to
 --coverage at every view, then fits size = c + d*x + e*x^2 to those sizes and
 prints a table (size, coverage, spill, and the same for the fitted law).
+The sizes are found with flat squares; the law's columns draw it as the params
+say (bent splats by default: less spill, and the holes bending leaves on thin
+parts, which no larger size closes).
 Normal-facing splats are culled on back faces, so for them the outline's
 back-facing pixels (thin cloth seen from inside) are left out ("back %").
 The fitted params record the sparse cloud's point spacing (``spacing``), so the
@@ -198,6 +201,7 @@ def _automatic(args: FitSizeConfig, base: SplatParams, options: dict) -> tuple:
     print(
         f"{args.subject}: {density}, {len(depths)} distances x {args.views} views at {args.size}² px, "
         f"coverage >= {100 * args.coverage:g} %, {base.orient}-facing {base.shape}s"
+        + (" (sizes found flat, the law drawn bent)" if base.bend and base.orient == "normal" else "")
     )
     with tqdm(desc="fit-size", unit="render", leave=False) as bar:
         results, law = auto_fit(

@@ -224,7 +224,11 @@ def auto_fit(
     ``target_masks``: {depth: [bool image, ...]}, same order: the pixels to cover.
     ``outlines``: the dense target's full outlines, for spill (default: the targets).
     ``render_mask(cloud, camera, params) -> bool image`` renders splats.
-    ``params``: orientation and shape of the splats (SplatParams defaults).
+    ``params``: orientation and shape of the splats (SplatParams defaults). The sizes are found
+    with flat squares (``bend`` off): a size closes the gaps to a point's neighbours, and a bent
+    splat folds that size round its point's curvature, at most a quarter turn, so on thin parts
+    (fingers at 10 k points) no size closes its gaps and a search over bent splats would grow
+    them past the person (bench/spill.py). The law's own columns are drawn as ``params`` say.
     ``progress``: called with the number of renders done, after each batch.
     ``envelope``: lift the fitted curve (its constant term) until it is at or above
     every per-distance size, so the law reaches the coverage at every fitted distance.
@@ -234,6 +238,7 @@ def auto_fit(
     Returns (list of DepthResult, fitted SplatParams).
     """
     params = params or SplatParams()
+    search = replace(params, bend=False)
     tick = progress or (lambda n: None)
     outlines = outlines or target_masks
     results: list[DepthResult] = []
@@ -245,7 +250,7 @@ def auto_fit(
 
         def stats(size, cams=cams, targets=targets, outs=outs, cache=cache):
             if size not in cache:
-                p = constant_size(params, size)
+                p = constant_size(search, size)
                 cache[size] = [
                     _cover_spill(render_mask(sparse, cam, p), t, o) for cam, t, o in zip(cams, targets, outs)
                 ]
