@@ -53,11 +53,11 @@ IMAGES = (
 def surface_area(name: str) -> float:
     """The person's surface area in m² (rest pose), as `pointlift generate` loads it."""
     from pointlift.assets import load_subject
-    from pointlift.assets.sample import triangle_areas
+    from pointlift.assets.sample import surface_area
 
     mesh = load_subject(_path(name)).mesh(None)
     assert mesh is not None
-    return float(sum(triangle_areas(p).sum() for p in mesh.parts if len(p.faces)))
+    return surface_area(mesh)
 
 
 def footprint(target: torch.Tensor, person: torch.Tensor, edge: float, mode: str) -> torch.Tensor:

@@ -28,7 +28,7 @@ import torch
 from _variants import QUICK, REPO
 from _web import run_web_bench
 from bent import LEVELS, views
-from spill import MODEL
+from spill import MODEL, level_views
 
 # what each row draws: its data set's name and splat parameters, and its triangles per splat
 KINDS = {
@@ -48,7 +48,7 @@ def scores() -> tuple[list[dict], int]:
     from pointlift.export import run_onnx
     from pointlift.model_meta import data_channels, read_metadata
     from pointlift.nn import metrics as M
-    from pointlift.nn.arch import crop_to_stride, rgb_of
+    from pointlift.nn.arch import rgb_of
 
     work = REPO / ".cache" / "bench_bent"
     meta = read_metadata(MODEL)
@@ -63,11 +63,7 @@ def scores() -> tuple[list[dict], int]:
     got: dict[tuple[int, str], list[list[float]]] = {}
     with torch.no_grad():
         for kind, pairs in sets.items():
-            for i, view in enumerate(pairs.views):
-                sample = pairs[i]
-                x = crop_to_stride(sample["input"], s)[None]
-                y = crop_to_stride(sample["target"], s)[None]
-                person = crop_to_stride(sample["mask"], s)[None] > 0.5
+            for view, x, y, person in level_views(pairs, LEVELS, s):
                 rgb, covered = x[:, :3], x[:, 3:4] > 0
                 out = rgb_of(run_onnx(sess, x[:, : data_channels(meta)], meta))
                 got.setdefault((view.points, kind), []).append([

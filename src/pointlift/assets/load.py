@@ -27,6 +27,7 @@ import numpy as np
 
 from ..errors import fail
 from .gltf import ClipRef, GltfAsset, read_gltf, skin_points
+from .sample import surface_area
 from .normalise import Normalisation, normalise_up_axis
 from .normals import with_normals
 from .obj import read_obj
@@ -327,11 +328,7 @@ def _check_mesh(path: Path, mesh: Mesh) -> None:
         raise fail(path, "mesh has no vertices")
     if mesh.face_count == 0:
         raise fail(path, "mesh has no faces")
-    area = 0.0
-    for p in mesh.parts:
-        v = p.positions[p.faces].astype(np.float64)
-        area += 0.5 * np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1).sum()
-    if not area > 0:
+    if not surface_area(mesh) > 0:
         raise fail(path, "mesh has no surface area (every face is degenerate)")
 
 

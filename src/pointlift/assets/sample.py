@@ -153,6 +153,11 @@ def triangle_areas(part: MeshPart) -> np.ndarray:
     return 0.5 * np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1)
 
 
+def surface_area(mesh: Mesh) -> float:
+    """The total area of ``mesh``'s triangles (m²)."""
+    return float(sum(triangle_areas(p).sum() for p in mesh.parts))
+
+
 def sample_surface(mesh: Mesh, n: int, seed: int = 0) -> PointCloud:
     """``n`` area-weighted surface samples of ``mesh`` (see the module docstring)."""
     if n <= 0:
