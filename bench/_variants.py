@@ -40,13 +40,16 @@ def script_default(var: str) -> str:
     return value[1:-1] if len(value) > 1 and value[0] == value[-1] == "'" else value  # '{"json": 1}': bash's quotes
 
 
-def splat_tag(overrides: dict | None = None) -> str:
+def splat_tag(overrides: dict | None = None, colors: str | None = None) -> str:
     """8 hex digits of the splat parameters a data set is drawn with (the SplatParams defaults
-    under ``overrides``): part of each cached data set's folder name, so that a changed default
-    (bent splats, another size law) draws a new set instead of reusing the old one unseen."""
+    under ``overrides``) and its colour rule (``generate --colors``, default its default): part of
+    each cached data set's folder name, so that a changed default (bent splats, another size law,
+    footprint colours) draws a new set instead of reusing the old one unseen."""
+    from pointlift.data.generate import GenerateConfig
     from pointlift.splat.params import SplatParams
 
-    return hashlib.sha1(SplatParams.from_dict(overrides or {}).to_json().encode()).hexdigest()[:8]
+    drawn = SplatParams.from_dict(overrides or {}).to_json() + (colors or GenerateConfig().colors)
+    return hashlib.sha1(drawn.encode()).hexdigest()[:8]
 
 
 def pl(*args: str) -> None:

@@ -37,18 +37,20 @@ IMAGES = (
 )
 
 
-def views(work: Path, name: str, splat: dict, per_depth: int = 2) -> Path:
-    """The test people at every level, drawn with ``splat`` over the SplatParams defaults (made once,
-    seed 1: the same clouds and cameras for any ``splat``)."""
+def views(work: Path, name: str, splat: dict, per_depth: int = 2, colors: str | None = None) -> Path:
+    """The test people at every level, drawn with ``splat`` over the SplatParams defaults and
+    ``colors`` (``generate --colors``; None: its default) (made once, seed 1: the same clouds and
+    cameras for any ``splat`` and ``colors``)."""
     size, per_depth = (256, 1) if QUICK else (720, per_depth)
-    out = work / f"density_{size}_{per_depth}_{name}_{splat_tag(splat)}"
+    out = work / f"density_{size}_{per_depth}_{name}_{splat_tag(splat, colors)}"
     if not (out / "manifest.json").exists():
         params = work / f"{out.name}.json"
         params.parent.mkdir(parents=True, exist_ok=True)
         params.write_text(json.dumps(splat))
         people = [_path(n) for n in script_default("TEST_SUBJECTS").split(",")]
         pl("generate", *people, "--out", str(out), "--size", str(size), "--views-per-depth", str(per_depth), "--seed", "1",
-           "--points-levels", ",".join(map(str, LEVELS)), "--splat", str(params), "--no-progress")  # fmt: skip
+           "--points-levels", ",".join(map(str, LEVELS)), "--splat", str(params), "--no-progress",
+           *(("--colors", colors) if colors else ()))  # fmt: skip
     return out
 
 

@@ -36,6 +36,10 @@ SEED=${SEED:-0}
 # lighting switch; every camera a pair of frames 0.25-2 degrees apart for the temporal loss
 VARY=${VARY:---points-range 10000,300000 --estimated-normals 0.3 --noise 0.3 --lit 0.2 --pair-step 2}
 TEMPORAL=${TEMPORAL:-0.5}
+# a mesh sample's colour (generate --colors): its texture averaged over its share of the surface, as a
+# sensor pixel of that size integrates and as the viewer samples a glTF person (bench/footprint.py);
+# "point" reads the texel at the point, which aliases at low densities (bench/limit.py)
+COLORS=${COLORS:-footprint}
 # the outline term (train --outline W, bench/outline.py): 2000 steps of x10 from the previous default lower
 # 1-SSIM by ~0.01 of the input's at every density, orbit flicker 0.905/0.937 -> 0.898/0.918, walk and
 # stereo slightly, for 0.012-0.020 of ST-LPIPS at 100k/300k (10k/30k equal); the shipped model's card
@@ -113,7 +117,7 @@ run() { echo "+ $*"; "$@"; }
 : "${GEN_WORKERS:=$(( $(nproc) < 8 ? $(nproc) : 8 ))}"
 # 1. pairs (resumes; byte-identical for the same arguments); the test people are in them only to
 #    be monitored during training (never trained on, never used for a choice)
-GEN="$PL generate $SUBJECTS --out $STILL --views-per-depth $VIEWS --size $SIZE --seed $SEED --workers $GEN_WORKERS $VARY $SPLAT_ARG"
+GEN="$PL generate $SUBJECTS --out $STILL --views-per-depth $VIEWS --size $SIZE --seed $SEED --workers $GEN_WORKERS $VARY --colors $COLORS $SPLAT_ARG"
 run $GEN
 if [ "$WALKERS" -gt 0 ]; then
   mkdir -p "$WORK/walkers"
@@ -124,7 +128,7 @@ if [ "$WALKERS" -gt 0 ]; then
     WALKER_PATHS="$WALKER_PATHS $w"
   done
   # every camera poses its walker at its own time: the workers pose one time each
-  GEN_WALK="$PL generate$WALKER_PATHS --out $WALKING --views-per-depth $WALK_VIEWS --size $SIZE --seed $SEED --workers $GEN_WORKERS $VARY --frame-dt $WALK_DT --time-range $WALK_TIME $SPLAT_ARG"
+  GEN_WALK="$PL generate$WALKER_PATHS --out $WALKING --views-per-depth $WALK_VIEWS --size $SIZE --seed $SEED --workers $GEN_WORKERS $VARY --frame-dt $WALK_DT --time-range $WALK_TIME --colors $COLORS $SPLAT_ARG"
   run $GEN_WALK
   run $PL join "$STILL" "$WALKING" --out "$DATA"
   GEN="$GEN
@@ -140,13 +144,13 @@ run $SPLIT
 # 72 Hz; stereo pairs 63 mm apart; and the validation people's cameras at the same four densities
 ES=$((SEED + 1))
 DENSITY_LEVELS=${DENSITY_LEVELS:-10000,30000,100000,300000}
-LEVELS="--points-levels $DENSITY_LEVELS"
+LEVELS="--points-levels $DENSITY_LEVELS --colors $COLORS"
 GEN_EVAL=(
   "$PL generate $TEST_PATHS --out $EV/density --views-per-depth $EVAL_VIEWS --size $SIZE --seed $ES $LEVELS --workers $GEN_WORKERS $SPLAT_ARG"
   "$PL generate $VAL_PATHS --out $EV/val-density --views-per-depth $EVAL_VIEWS --size $SIZE --seed $ES $LEVELS --workers $GEN_WORKERS $SPLAT_ARG"
-  "$PL generate $TEST_PATHS --out $EV/orbit --views-per-depth $ORBIT_FRAMES --depths 1,2 --size $SIZE --seed $ES --orbit 0.5 $SPLAT_ARG"
-  "$PL generate $WALKER --out $EV/walk --views-per-depth $ORBIT_FRAMES --depths 1,2 --size $SIZE --seed $ES --orbit 0 --frame-dt 0.0139 $SPLAT_ARG"
-  "$PL generate $TEST_PATHS --out $EV/stereo --views-per-depth $EVAL_VIEWS --size $SIZE --seed $ES --stereo 0.063 $SPLAT_ARG"
+  "$PL generate $TEST_PATHS --out $EV/orbit --views-per-depth $ORBIT_FRAMES --depths 1,2 --size $SIZE --seed $ES --orbit 0.5 --colors $COLORS $SPLAT_ARG"
+  "$PL generate $WALKER --out $EV/walk --views-per-depth $ORBIT_FRAMES --depths 1,2 --size $SIZE --seed $ES --orbit 0 --frame-dt 0.0139 --colors $COLORS $SPLAT_ARG"
+  "$PL generate $TEST_PATHS --out $EV/stereo --views-per-depth $EVAL_VIEWS --size $SIZE --seed $ES --stereo 0.063 --colors $COLORS $SPLAT_ARG"
 )
 for g in "${GEN_EVAL[@]}"; do run $g; done
 T1=$(date +%s)
@@ -182,7 +186,7 @@ T3=$(date +%s)
 
 # 5. model card
 GEN="$GEN" SPLIT="$SPLIT" GEN_EVAL="$(printf '%s\n' "${GEN_EVAL[@]}")" TRAIN="$TRAIN" EVAL="$(printf '%s\n' "${EVALS[@]}")" EXPORT="$EXPORT" INIT="$INIT" RUN="$RUN" OUT="$OUT" DATA="$DATA" HW="$HW" \
-HUMANS="$HUMANS" WORK="$WORK" VARY="$VARY" WALKERS="$WALKERS" WALK_DT="$WALK_DT" \
+HUMANS="$HUMANS" WORK="$WORK" VARY="$VARY" COLORS="$COLORS" WALKERS="$WALKERS" WALK_DT="$WALK_DT" \
 T_GEN=$((T1 - T0)) T_TRAIN=$((T2 - T1)) T_EVAL=$((T3 - T2)) $PY - <<'EOF'
 import json, os
 from pathlib import Path
@@ -318,7 +322,7 @@ the mean over the four (`pointlift.validation.density_ratio`):
 
 ## Data
 - dataset: `{e['DATA']}` — {len(man.views)} views at {man.size[0]}×{man.size[1]}, depths {sorted({v.depth for v in man.views})} m, seed {man.seed}
-- per view (data/variation.py): `{e['VARY']}`
+- per view (data/variation.py): `{e['VARY']}`; mesh sample colours: {e['COLORS']} (`generate --colors`)
 {walking}- subjects ({len(man.subjects)}): {', '.join(s.name for s in man.subjects)}
 - training subjects: {', '.join(info['train_subjects'])}
 - validation (checkpoint choice): {', '.join(info['val_subjects'])}

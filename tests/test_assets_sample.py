@@ -158,3 +158,57 @@ def test_subsample_fraction_n_seed():
     np.testing.assert_array_equal(cloud.normals[idx], b.normals[:20])
     with pytest.raises(PointliftError):
         subsample(cloud, fraction=1.5)
+
+
+def _stripes(period: int = 2, size: int = 64) -> Mesh:
+    """A unit quad (UV = x, y) whose texture is black and white columns ``period`` texels wide each."""
+    tex = np.zeros((size, size, 4), np.uint8)
+    tex[..., 3] = 255
+    tex[:, (np.arange(size) // period) % 2 == 1, :3] = 255
+    pos = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], np.float32)
+    return Mesh([MeshPart(pos, np.array([[0, 1, 2], [0, 2, 3]], np.int32), uvs=pos[:, :2].copy(), texture=tex)])
+
+
+def test_footprint_colours_average_what_point_samples_alias():
+    from pointlift.assets.sample import footprint_of, sparse_input
+
+    mesh = _stripes()
+    points = sample_surface(mesh, 400, seed=3)
+    filtered = sparse_input(mesh, 400, seed=3)  # the rule: each sample over a 5 cm square, 3.2 texels
+    assert footprint_of(mesh, 400) == pytest.approx(0.05)
+    np.testing.assert_array_equal(filtered.positions, points.positions)  # colours change, never points
+    np.testing.assert_array_equal(filtered.normals, points.normals)
+    assert points.colors.std() > 0.4  # black or white: the stripes alias into random blocks
+    assert filtered.colors.std() < 0.1 and abs(filtered.colors.mean() - 0.5) < 0.05  # the stripes' grey
+    same = sparse_input(mesh, 400, seed=3, colors="point")
+    np.testing.assert_array_equal(same.colors, points.colors)
+    # a prefix's colours as a cloud of 40 points carries them: over larger squares still
+    prefix = sparse_input(mesh, 400, seed=3, colors_for=40).colors[:40]
+    np.testing.assert_array_equal(
+        prefix, sample_surface(mesh, 400, seed=3, footprint=footprint_of(mesh, 40)).colors[:40]
+    )
+
+
+def test_footprint_below_a_texel_is_the_point_sample():
+    from pointlift.assets.sample import mip_chain
+
+    mesh = _stripes(period=8)
+    fine = sample_surface(mesh, 300, seed=1, footprint=1e-4)  # 0.0064 texels: level 0
+    np.testing.assert_array_equal(fine.colors, sample_surface(mesh, 300, seed=1).colors)
+    chain = mip_chain(mesh.parts[0].texture)
+    assert [c.shape[:2] for c in chain] == [(64 >> k, 64 >> k) for k in range(7)]
+    np.testing.assert_allclose(chain[-1][0, 0], [0.5, 0.5, 0.5, 1.0], atol=1e-6)
+    assert mip_chain(mesh.parts[0].texture) is chain  # built once per texture
+
+
+def test_trilinear_levels_blend_between_mips():
+    tex = np.random.default_rng(0).integers(0, 256, (6, 10, 4), dtype=np.uint8)
+    uv = np.random.default_rng(1).uniform(-1, 2, (50, 2))
+    lo, _ = sample_texture(tex, uv, lod=np.full(50, 1.0))
+    hi, _ = sample_texture(tex, uv, lod=np.full(50, 2.0))
+    mid, _ = sample_texture(tex, uv, lod=np.full(50, 1.25))
+    np.testing.assert_allclose(mid, lo + (hi - lo) * 0.25, atol=1e-6)
+    zero, _ = sample_texture(tex, uv, lod=np.zeros(50))
+    np.testing.assert_array_equal(zero, sample_texture(tex, uv)[0])
+    top, _ = sample_texture(tex, uv, lod=np.full(50, 99.0))  # past the chain: its 1 x 1 level
+    assert np.ptp(top, axis=0).max() < 1e-6

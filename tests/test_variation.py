@@ -174,3 +174,35 @@ def test_bad_combinations_are_one_line(tmp_path, cloud_file, capsys):
             main(["generate", str(cloud_file), "--out", str(tmp_path / "x"), *flags])
         assert exc.value.code == 2 and problem in capsys.readouterr().err.splitlines()[-1]
     assert not (tmp_path / "x").exists()
+
+
+def test_a_prefix_is_coloured_over_its_own_footprint(tmp_path):
+    """Varied views draw prefixes of one set of mesh samples; each prefix carries the colours of a
+    cloud of its size (the texture over larger squares), not the full set's: striped cloth at few
+    points is its grey, not random black and white blocks."""
+    from test_assets_make import write_obj_quads
+
+    from pointlift.assets.sample import footprint_of, sample_surface
+    from pointlift.data.generate import prepare_scene
+
+    stripes = np.zeros((64, 64, 3), np.uint8)
+    stripes[:, (np.arange(64) // 2) % 2 == 1] = 255  # columns two texels wide
+    subject = load_subject(write_obj_quads(tmp_path, [(0, 0, 1, 1)], texture=stripes))
+    for colors, spread in (("footprint", lambda s: s < 0.05), ("point", lambda s: s > 0.35)):
+        cfg = GenerateConfig(**SMALL, points_levels=(100, 4000), colors=colors)
+        scene = prepare_scene(subject, 0, cfg)
+        assert len(scene.sparse) == 4000
+        drawn = draw_cloud(scene.sparse, Draw(seed=0, points=100), (0, 0, 2), scene.colors_for)
+        np.testing.assert_array_equal(drawn.positions, scene.sparse.positions[:100])
+        assert spread(float(drawn.colors.std())), (colors, drawn.colors.std())
+    mesh = subject.mesh()
+    want = sample_surface(mesh, 4000, seed=scene_seed(cfg), footprint=footprint_of(mesh, 100)).colors[:100]
+    scene = prepare_scene(subject, 0, GenerateConfig(**SMALL, points_levels=(100, 4000)))
+    np.testing.assert_array_equal(scene.colors_for(100), want)
+    np.testing.assert_array_equal(scene.colors_for(4000), scene.sparse.colors)
+
+
+def scene_seed(cfg: GenerateConfig, index: int = 0) -> int:
+    from pointlift.data.generate import _seed
+
+    return _seed(cfg.seed, index)

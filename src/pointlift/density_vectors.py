@@ -154,3 +154,40 @@ def curvature_vectors() -> list[dict]:
             }
         )
     return out
+
+
+def footprint_vectors() -> dict:
+    """Footprint colours (assets.sample: mip_chain, sample_texture with a level, texture_lod) on a
+    7 x 5 texture (odd edges wrap), at UVs in the web's glTF convention (v from the top: Python's
+    1 - v) and levels from below 0 to past the chain's end, and levels of triangles."""
+    from .assets.sample import sample_texture, texture_lod
+    from .assets.types import MeshPart
+
+    rng = np.random.default_rng(11)
+    texture = rng.integers(0, 256, (5, 7, 4), dtype=np.uint8)
+    uv = np.c_[rng.uniform(-1.5, 2.5, 24), rng.uniform(-1.5, 2.5, 24)].astype(np.float32).astype(np.float64)
+    lod = np.r_[-1.0, 0.0, 0.25, 0.5, 1.0, 1.5, 2.0, 2.7, 3.0, 9.0, rng.uniform(0, 3.2, 14)]
+    rgb, alpha = sample_texture(texture, np.c_[uv[:, 0], 1.0 - uv[:, 1]], lod=lod)
+    corners_uv = np.array([[0, 0], [0.25, 0], [0, 0.5], [0.25, 0.25]], np.float32)
+    part = MeshPart(
+        positions=np.array([[0, 0, 0], [0.1, 0, 0], [0, 0.2, 0.05], [0.3, 0.3, 0.3]], np.float32),
+        faces=np.array([[0, 1, 2], [1, 3, 2], [0, 1, 3]], np.int32),
+        uvs=corners_uv,
+        texture=np.zeros((256, 512, 4), np.uint8),
+    )
+    footprint = 0.013
+    return {
+        "texture": {"w": 7, "h": 5, "rgba": texture.reshape(-1).tolist()},
+        "uv": uv.tolist(),
+        "lod": lod.tolist(),
+        "rgba": np.c_[rgb, alpha].astype(np.float64).tolist(),
+        "triangles": {
+            "positions": part.positions.astype(np.float64).tolist(),
+            "uvs": corners_uv.astype(np.float64).tolist(),
+            "faces": part.faces.tolist(),
+            "w": 512,
+            "h": 256,
+            "footprint": footprint,
+            "lod": texture_lod(part, part.faces, footprint).tolist(),
+        },
+    }

@@ -10,8 +10,8 @@
   and float colours, with and without normals) plus broken files, and what
   ``read_ply`` makes of each;
 - ``model.onnx``: a tiny model carrying pointlift metadata (``write_metadata``);
-- "normals", "spacing" and "curvature": estimated normals, point spacing and each point's
-  curvature (``density_vectors``);
+- "normals", "spacing", "curvature" and "footprint": estimated normals, point spacing, each
+  point's curvature and footprint colours (``density_vectors``);
 - ``normalise``, ``pcd/*.pcd`` (``pcd``, ``pcd_broken``) and ``ply/gsplat.ply``
   (``gsplat``): orientation and the PCD / 3DGS readers (``format_vectors.py``).
 
@@ -38,7 +38,7 @@ from .shaders import shader_source
 from .splat.params import SplatParams, splat_size
 from .fit_vectors import vectors as fit_vectors
 from .format_vectors import gsplat_case, normalise_cases, pcd_cases
-from .density_vectors import curvature_vectors, normals_vectors, spacing_vectors
+from .density_vectors import curvature_vectors, footprint_vectors, normals_vectors, spacing_vectors
 
 DISTS = [0.05, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.5, 6.0, 8.0, 9.0, 20.0]
 
@@ -258,6 +258,7 @@ def write_vectors(out_dir: str | os.PathLike[str]) -> Path:
         "normals": normals_vectors(),  # estimated normals (web/src/io/normals.ts)
         "spacing": spacing_vectors(),  # point spacing and density scale (web/src/splat/spacing.ts)
         "curvature": curvature_vectors(),  # each point's curvature, which bends its splat (web/src/splat/curvature.ts)
+        "footprint": footprint_vectors(),  # a sample's colour over its share of the surface (web/src/splat/footprint.ts)
         # orientation, PCD and 3DGS PLY (format_vectors.py; web/src/io/normalise.ts, pcd.ts, ply.ts)
         "normalise": normalise_cases(),
         "pcd": pcd,

@@ -4,11 +4,18 @@
 (over all parts), a uniform barycentric point inside each, and gives it:
 - colour: bilinear texture lookup at the interpolated UV (texels wrap, texel
   centres at half-integers) x the part's base colour (x vertex colours);
-  vertex colours or the base colour when there is no texture;
+  vertex colours or the base colour when there is no texture. With a
+  ``footprint`` (the sparse-input rule gives each sample its share of the
+  surface, ``footprint_of``) the lookup is trilinear in the texture's box-filtered
+  mip chain at the level of a square of that edge on the sample's triangle: the
+  colour a sensor pixel of that size integrates. Point samples of a texture
+  alias (a striped shirt at 10 k points turns into random blocks, bench/limit.py),
+  and no network can undo that;
 - alpha test: samples on alpha-tested parts (hair, brows, lashes) whose alpha is
   below the cutoff are rejected and redrawn, so exactly ``n`` points come back
   and cards do not turn into dark bands; colours there are filtered with
-  premultiplied alpha so transparent texels do not bleed in;
+  premultiplied alpha so transparent texels do not bleed in; the test reads the
+  point's own alpha (level 0), so a footprint changes colours, never positions;
 - normal: the face normal, flipped to agree with the interpolated vertex normal
   when the part has vertex normals;
 - skin: the barycentric blend of the three vertices' joint weights (top 4,
@@ -17,6 +24,10 @@
 """
 
 from __future__ import annotations
+
+import math
+import weakref
+from collections.abc import Callable
 
 import numpy as np
 
@@ -32,33 +43,87 @@ DEFAULT_CLOUD_FRACTION = 0.1
 _SampleSkin = tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]
 
 
+def footprint_of(mesh: Mesh, points: int) -> float:
+    """The edge (m) of the square of surface each of ``points`` samples of ``mesh`` stands for:
+    sqrt(area / points), the sample spacing."""
+    return math.sqrt(surface_area(mesh) / max(int(points), 1))
+
+
 def sparse_input(
-    dense: Mesh | PointCloud, points: int | None = None, fraction: float | None = None, seed: int = 0
+    dense: Mesh | PointCloud,
+    points: int | None = None,
+    fraction: float | None = None,
+    seed: int = 0,
+    colors_for: int | None = None,
+    colors: str = "footprint",
 ) -> PointCloud:
     """The sparse-input rule (``generate``, ``sample`` and ``fit-size`` all follow it).
 
     A mesh gives ``points`` surface samples (``sample_surface``; default ``DEFAULT_MESH_POINTS``,
-    or ``fraction`` x its vertex count); a cloud gives a seeded subset (``subsample``) of ``points``
-    of its points (at most all) or of ``fraction`` of them (default ``DEFAULT_CLOUD_FRACTION``).
+    or ``fraction`` x its vertex count), each coloured over its share of the surface
+    (``footprint_of``; of a cloud of ``colors_for`` points when given: the colours of a prefix of
+    that many, as ``generate``'s varied views draw them; ``colors="point"``: the texel at the
+    point, which aliases); a cloud gives a seeded subset
+    (``subsample``) of ``points`` of its points (at most all) or of ``fraction`` of them (default
+    ``DEFAULT_CLOUD_FRACTION``), colours as they are (a sensor's pixel has already integrated its own).
     """
     if points is not None and fraction is not None:
         raise ValueError("give points or fraction, not both")
     if isinstance(dense, Mesh):
         if points is None:
             points = DEFAULT_MESH_POINTS if fraction is None else max(1, round(fraction * dense.vertex_count))
-        return sample_surface(dense, points, seed=seed)
+        footprint = footprint_of(dense, colors_for or points) if colors == "footprint" else 0.0
+        return sample_surface(dense, points, seed=seed, footprint=footprint)
     if points is not None:
         return subsample(dense, n=points, seed=seed)
     return subsample(dense, fraction=DEFAULT_CLOUD_FRACTION if fraction is None else fraction, seed=seed)
 
 
-def sample_texture(texture: np.ndarray, uv: np.ndarray, premultiplied: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """Bilinear RGBA lookup -> (rgb float32 (M, 3) in [0, 1], alpha float32 (M,)).
+def _texels(texture: np.ndarray, premultiplied: bool) -> np.ndarray:
+    """float32 RGBA in [0, 1] (k/255 exactly rounded), RGB x alpha when ``premultiplied``."""
+    t = texture.astype(np.float32) / np.float32(255)
+    if premultiplied:
+        t[..., :3] *= t[..., 3:4]
+    return t
 
-    UV (0, 0) is the bottom-left of the image; texels wrap (GL_REPEAT). Blends are
-    written as ``a + (b - a) * f`` so equal neighbours give exactly their value.
-    """
-    h, w = texture.shape[:2]
+
+def _halve(level: np.ndarray) -> np.ndarray:
+    """The next mip level: 2 x 2 box averages; an odd edge wraps (GL_REPEAT), so the last
+    texel of a row pairs with its first."""
+    h, w = level.shape[:2]
+    if h > 1:
+        level = np.concatenate([level, level[:1]]) if h % 2 else level
+        level = (level[0::2] + level[1::2]) * np.float32(0.5)
+    if w > 1:
+        level = np.concatenate([level, level[:, :1]], 1) if w % 2 else level
+        level = (level[:, 0::2] + level[:, 1::2]) * np.float32(0.5)
+    return level
+
+
+_CHAINS: dict[tuple[int, bool], tuple[weakref.ref, list[np.ndarray]]] = {}
+
+
+def mip_chain(texture: np.ndarray, premultiplied: bool = False) -> list[np.ndarray]:
+    """The box-filtered mip chain of a uint8 RGBA texture, float32 levels down to 1 x 1 (level k
+    averages 2^k x 2^k texels). Kept while the texture lives: a mesh's textures serve many samplings."""
+    key = (id(texture), premultiplied)
+    hit = _CHAINS.get(key)
+    if hit is not None and hit[0]() is texture:
+        return hit[1]
+    chain = [_texels(texture, premultiplied)]
+    while max(chain[-1].shape[:2]) > 1:
+        chain.append(_halve(chain[-1]))
+    for k in [k for k, (ref, _) in _CHAINS.items() if ref() is None]:
+        del _CHAINS[k]
+    _CHAINS[key] = (weakref.ref(texture), chain)
+    return chain
+
+
+def _bilinear(
+    texels: np.ndarray, uv: np.ndarray, fetch: Callable[[tuple[np.ndarray, np.ndarray]], np.ndarray]
+) -> np.ndarray:
+    """Bilinear lookup at UV of an (H, W, 4) image whose texels ``fetch((rows, cols))`` gives as float RGBA."""
+    h, w = texels.shape[:2]
     x = uv[:, 0].astype(np.float64) * w - 0.5
     y = (1.0 - uv[:, 1].astype(np.float64)) * h - 0.5
     x0, y0 = np.floor(x), np.floor(y)
@@ -66,22 +131,56 @@ def sample_texture(texture: np.ndarray, uv: np.ndarray, premultiplied: bool = Fa
     # wrap before the integer cast: a UV of 1e23 is finite but beyond int64 once scaled
     x0, y0 = np.mod(x0, w).astype(np.int64), np.mod(y0, h).astype(np.int64)
     x1, y1 = (x0 + 1) % w, (y0 + 1) % h
-
-    def texel(yy: np.ndarray, xx: np.ndarray) -> np.ndarray:
-        t = texture[yy, xx].astype(np.float32) / np.float32(255)  # k/255 exactly rounded
-        if premultiplied:
-            t[:, :3] *= t[:, 3:4]
-        return t
-
-    c00, c01, c10, c11 = texel(y0, x0), texel(y0, x1), texel(y1, x0), texel(y1, x1)
+    c00, c01, c10, c11 = fetch((y0, x0)), fetch((y0, x1)), fetch((y1, x0)), fetch((y1, x1))
     top = c00 + (c01 - c00) * fx
     bottom = c10 + (c11 - c10) * fx
-    c = top + (bottom - top) * fy
+    return top + (bottom - top) * fy
+
+
+def sample_texture(
+    texture: np.ndarray, uv: np.ndarray, premultiplied: bool = False, lod: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Bilinear RGBA lookup -> (rgb float32 (M, 3) in [0, 1], alpha float32 (M,)); with ``lod``
+    (M,) trilinear in the ``mip_chain`` at those levels (clamped to the chain; 0: the texels).
+
+    UV (0, 0) is the bottom-left of the image; texels wrap (GL_REPEAT). Blends are
+    written as ``a + (b - a) * f`` so equal neighbours give exactly their value.
+    """
+    if lod is None or not np.any(lod > 0):
+        # level 0 converts only the four texels each sample reads, not the whole texture
+        c = _bilinear(texture, uv, lambda at: _texels(texture[at], premultiplied))
+    else:
+        chain = mip_chain(texture, premultiplied)
+        lod = np.clip(np.nan_to_num(np.asarray(lod, np.float64), nan=0.0), 0.0, len(chain) - 1)
+        lo = np.floor(lod).astype(np.int64)
+        f = (lod - lo).astype(np.float32)[:, None]
+        c = np.empty((len(uv), 4), np.float32)
+        for k in np.unique(lo):
+            sel = lo == k
+            near, far = chain[k], chain[min(k + 1, len(chain) - 1)]
+            c0 = _bilinear(near, uv[sel], near.__getitem__)
+            c1 = _bilinear(far, uv[sel], far.__getitem__)
+            c[sel] = c0 + (c1 - c0) * f[sel]
     alpha = c[:, 3]
     rgb = c[:, :3]
     if premultiplied:
         rgb = np.where(alpha[:, None] > 1e-6, rgb / np.maximum(alpha, 1e-6)[:, None], 0.0)
     return np.clip(rgb, 0, 1).astype(np.float32), alpha.astype(np.float32)
+
+
+def texture_lod(part: MeshPart, corners: np.ndarray, footprint: float) -> np.ndarray:
+    """The mip level of a square of ``footprint`` m on each triangle (``corners``: (M, 3) vertex
+    ids) of a textured part: log2 of its edge in texels, sqrt(UV area x texels / surface area)."""
+    assert part.texture is not None and part.uvs is not None
+    h, w = part.texture.shape[:2]
+    v = part.positions[corners].astype(np.float64)
+    t = part.uvs[corners].astype(np.float64)
+    area = np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1)
+    e1, e2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
+    uv_area = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    texels_per_m = np.sqrt(uv_area * (w * h) / np.maximum(area, 1e-300))
+    with np.errstate(divide="ignore"):
+        return np.log2(footprint * texels_per_m)  # -inf (no UV extent) clamps to level 0
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -110,7 +209,7 @@ def _blend_skin(skin: SkinBinding, tri: np.ndarray, bary: np.ndarray) -> tuple[n
 
 
 def _attributes(
-    part: MeshPart, tri: np.ndarray, bary: np.ndarray
+    part: MeshPart, tri: np.ndarray, bary: np.ndarray, footprint: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, _SampleSkin | None]:
     """Positions, normals, colours, alpha (and skin) of samples on one part's faces."""
     corners = part.faces[tri]  # (M, 3) vertex ids
@@ -125,7 +224,10 @@ def _attributes(
     alpha = np.full(m, float(part.base_color[3]), np.float32)
     if part.texture is not None and part.uvs is not None:
         uv = np.einsum("mk,mkd->md", bary, part.uvs[corners].astype(np.float64))
-        rgb, a = sample_texture(part.texture, uv, premultiplied=part.alpha_cutoff is not None)
+        premultiplied = part.alpha_cutoff is not None
+        rgb, a = sample_texture(part.texture, uv, premultiplied)  # the alpha test reads the point's own texel
+        if footprint > 0:
+            rgb = sample_texture(part.texture, uv, premultiplied, texture_lod(part, corners, footprint))[0]
         rgb = rgb * part.base_color[:3]
         alpha = alpha * a
     else:
@@ -158,8 +260,9 @@ def surface_area(mesh: Mesh) -> float:
     return float(sum(triangle_areas(p).sum() for p in mesh.parts))
 
 
-def sample_surface(mesh: Mesh, n: int, seed: int = 0) -> PointCloud:
-    """``n`` area-weighted surface samples of ``mesh`` (see the module docstring)."""
+def sample_surface(mesh: Mesh, n: int, seed: int = 0, footprint: float = 0.0) -> PointCloud:
+    """``n`` area-weighted surface samples of ``mesh`` (see the module docstring), textures
+    filtered over squares of ``footprint`` m (0: point samples; the positions do not depend on it)."""
     if n <= 0:
         raise fail(mesh.name or "mesh", f"number of points must be positive, not {n}")
     parts = [p for p in mesh.parts if len(p.faces)]
@@ -192,7 +295,7 @@ def sample_surface(mesh: Mesh, n: int, seed: int = 0) -> PointCloud:
         r1, r2 = rng.random(m), rng.random(m)
         s = np.sqrt(r1)
         bary = np.stack([1 - s, s * (1 - r2), s * r2], 1)
-        batch = _evaluate(parts, owner[face], face - first[owner[face]], bary, skinned, with_rest)
+        batch = _evaluate(parts, owner[face], face - first[owner[face]], bary, skinned, with_rest, footprint)
         got = len(batch["pos"])
         accept_rate = max(got / m, 1e-3)
         take = min(got, need)
@@ -220,7 +323,13 @@ def sample_surface(mesh: Mesh, n: int, seed: int = 0) -> PointCloud:
 
 
 def _evaluate(
-    parts: list[MeshPart], owner: np.ndarray, face: np.ndarray, bary: np.ndarray, skinned: bool, with_rest: bool
+    parts: list[MeshPart],
+    owner: np.ndarray,
+    face: np.ndarray,
+    bary: np.ndarray,
+    skinned: bool,
+    with_rest: bool,
+    footprint: float = 0.0,
 ) -> dict[str, np.ndarray]:
     """Attributes of one round of candidates, alpha-rejected ones dropped, in draw order."""
     out: dict[str, list[np.ndarray]] = {
@@ -230,7 +339,7 @@ def _evaluate(
     for i in np.unique(owner):
         sel = np.nonzero(owner == i)[0]
         part = parts[i]
-        pos, nrm, rgb, alpha, skin = _attributes(part, face[sel], bary[sel])
+        pos, nrm, rgb, alpha, skin = _attributes(part, face[sel], bary[sel], footprint)
         keep = np.ones(len(sel), bool) if part.alpha_cutoff is None else alpha >= part.alpha_cutoff
         kept.append(sel[keep])
         values = {"pos": pos, "nrm": nrm, "rgb": rgb}

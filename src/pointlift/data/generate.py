@@ -39,10 +39,10 @@ import pickle
 import re
 import shutil
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -183,6 +183,9 @@ class GenerateConfig:
     """Every camera as a left/right pair of eyes M metres apart (0.063) sharing one input draw."""
     pair_step: float = option(0.0, metavar="DEG")
     """Every camera gets a second frame turned by 0.25-DEG degrees (pairs for the temporal loss)."""
+    colors: Literal["footprint", "point"] = "footprint"
+    """A mesh sample's colour: its texture averaged over its share of the surface (a sensor pixel's
+    integral; a prefix of a varied view's over the prefix's share), or the texel at the point."""
     seed: int = 0
     """Seed of the sampling and the cameras."""
     time: float = option(0.0, metavar="T")
@@ -267,6 +270,7 @@ class GenerateConfig:
             "stereo": self.stereo,
             "pair_step": self.pair_step,
             "time_range": self.time_range is not None and list(self.time_range),
+            "colors": self.colors == "footprint" and self.colors,  # folders of point colours still resume
         }
 
 
@@ -282,6 +286,7 @@ class Scene:
     target_cloud: PointCloud | None = None  # dense PointCloud when there is no mesh
     target_params: SplatParams | None = None
     drawn: tuple | None = None  # (draw, the cloud drawn): frames of one track reuse it
+    colors_for: Callable[[int], np.ndarray] | None = None  # a prefix's colours (sample_input)
 
 
 @dataclass
@@ -454,13 +459,13 @@ def sample_input(scene: Scene, subject: Subject, cfg: GenerateConfig) -> Scene:
     seed = _seed(cfg.seed, scene.index)
     points = cfg.sample_points()  # views that vary take prefixes of these samples (data/variation.py)
     if scene.target_mesh is not None:
-        if subject.kind == "skinned":
-            # sampled once on the rest pose, then skinned: the same points at any time
-            rest = subject.mesh(None)
-            assert rest is not None  # a skinned subject always has its rest-pose mesh
-            scene.sparse = pose_points(sparse_input(rest, points, seed=seed), subject, cfg.time)
-        else:
-            scene.sparse = sparse_input(scene.target_mesh, points, seed=seed)
+        # a skinned subject is sampled once on the rest pose, then skinned: the same points at any time
+        mesh = subject.mesh(None) if subject.kind == "skinned" else scene.target_mesh
+        assert mesh is not None  # a skinned subject always has its rest-pose mesh
+        sparse = sparse_input(mesh, points, seed=seed, colors=cfg.colors)
+        scene.sparse = pose_points(sparse, subject, cfg.time) if subject.kind == "skinned" else sparse
+        if cfg.varies() and cfg.colors == "footprint":
+            scene.colors_for = PrefixColors(mesh, sparse, points, seed)
         return scene
     dense = scene.target_cloud
     assert dense is not None  # open_scene gives a cloud target whenever there is no mesh
@@ -482,6 +487,28 @@ def sample_input(scene: Scene, subject: Subject, cfg: GenerateConfig) -> Scene:
         else replace(cfg.splat, scale=cfg.splat.scale * math.sqrt(len(scene.sparse) / max(len(dense), 1)))
     )
     return scene
+
+
+class PrefixColors:
+    """The colours of the first n of a mesh's sparse samples as a cloud of n points carries them:
+    each sample stands for area / n of the surface (assets.sample.sparse_input), so a prefix is
+    filtered over larger squares than the whole. The last few densities are kept (a track's frames,
+    the levels); a class, not a closure, so that scenes pickle to the workers."""
+
+    KEEP = 8
+
+    def __init__(self, mesh: Mesh, sparse: PointCloud, points: int | None, seed: int) -> None:
+        self.mesh, self.points, self.seed, self.all = mesh, points, seed, len(sparse)
+        self.cache: dict[int, np.ndarray] = {self.all: sparse.colors}
+
+    def __call__(self, n: int) -> np.ndarray:
+        from ..assets import sparse_input
+
+        if n not in self.cache:
+            if len(self.cache) >= self.KEEP:
+                del self.cache[next(k for k in self.cache if k != self.all)]
+            self.cache[n] = sparse_input(self.mesh, self.points, seed=self.seed, colors_for=n).colors[:n]
+        return self.cache[n]
 
 
 def prepare_scene(subject: Subject, index: int, cfg: GenerateConfig, name: str | None = None) -> Scene:
@@ -552,7 +579,7 @@ def input_cloud(scene: Scene, job: ViewJob, renderer: Renderer | None = None) ->
         return scene.drawn[1]
     if scene.drawn is not None and renderer is not None:
         renderer.forget(scene.drawn[1])
-    cloud = draw_cloud(scene.sparse, job.draw, job.eye)
+    cloud = draw_cloud(scene.sparse, job.draw, job.eye, scene.colors_for)
     scene.drawn = (job.draw, cloud)
     return cloud
 

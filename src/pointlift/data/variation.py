@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -84,14 +85,17 @@ class Draw:
         )
 
 
-def draw_cloud(samples: PointCloud, draw: Draw, eye: ArrayLike) -> PointCloud:
+def draw_cloud(
+    samples: PointCloud, draw: Draw, eye: ArrayLike, colors_for: Callable[[int], np.ndarray] | None = None
+) -> PointCloud:
     """The input cloud of ``draw`` from the subject's sparse ``samples`` (posed), with the
-    sensor at ``eye`` (world, m) for the noise."""
+    sensor at ``eye`` (world, m) for the noise; ``colors_for(n)``: the colours of a prefix of n
+    samples (a mesh's, filtered over a cloud of n's footprint; default: the samples' own)."""
     from ..assets.normals import estimate_normals
 
     n = len(samples) if draw.points is None else min(draw.points, len(samples))
     pos = samples.positions[:n].astype(np.float64)
-    col = samples.colors[:n]
+    col = samples.colors[:n] if colors_for is None else colors_for(n)
     nrm = None if samples.normals is None else samples.normals[:n]
     if draw.noise > 0 and n:
         rng = np.random.default_rng([draw.seed, 1])

@@ -2,7 +2,8 @@
  * SkinnedPerson: an animated, skinned glTF human as splats.
  *
  * Points are sampled once on the meshes' bind-pose surfaces (area-weighted,
- * seeded), each carrying its colour (texture x base colour x vertex colour), its
+ * seeded), each carrying its colour (texture x base colour x vertex colour; the
+ * texture filtered over the sample's share of the surface, splat/footprint.ts), its
  * normal and barycentric skin weights (the 12 joint weights of the triangle's
  * corners, blended, top 4 kept and renormalised). Every frame the animation
  * mixer poses the skeleton and the vertex shader (splat.vert, `SKINNING`) skins
@@ -34,6 +35,7 @@ import type { SkinData } from '../render/SplatGeometry';
 import type { SplatMaterial } from '../render/SplatMaterial';
 import { rng } from '../scene/mannequin';
 import { pointCurvature } from '../splat/curvature';
+import { footprintOf, mipChain, sampleMip, triangleLod } from '../splat/footprint';
 import { cloudSpacing } from '../splat/spacing';
 import { CloudBuffers } from './CloudBuffers';
 import type { DrawMode, Person } from './Person';
@@ -78,7 +80,7 @@ export async function loadSkinnedPerson(
   const parts: SampledPart[] = meshes.map((m, i) => {
     const n = i === meshes.length - 1 ? left : Math.round((points * areas[i]) / total);
     left -= n;
-    return sampleMesh(m, n, 1 + i);
+    return sampleMesh(m, n, 1 + i, footprintOf(total, points));
   });
   const world = worldSamples(meshes, parts);
   // curvature over all parts together (neighbours across seams), per world metre as the shader bends
@@ -148,7 +150,7 @@ function texels(map: Texture | null | undefined): { w: number; h: number; data: 
   return { w: img.width, h: img.height, data: ctx.getImageData(0, 0, img.width, img.height).data };
 }
 
-function sampleMesh(m: Mesh, n: number, seed: number): SampledPart {
+function sampleMesh(m: Mesh, n: number, seed: number, footprint: number): SampledPart {
   const g = m.geometry;
   const pos = g.getAttribute('position') as BufferAttribute;
   const nrm = g.getAttribute('normal') as BufferAttribute | undefined;
@@ -162,6 +164,7 @@ function sampleMesh(m: Mesh, n: number, seed: number): SampledPart {
     color?: { r: number; g: number; b: number };
   };
   const tex = texels(mat.map);
+  const chain = tex && mipChain(tex.data, tex.w, tex.h);
   const base = mat.color ?? { r: 1, g: 1, b: 1 };
   const index = g.index;
   const tris = index ? index.count / 3 : pos.count / 3;
@@ -180,6 +183,7 @@ function sampleMesh(m: Mesh, n: number, seed: number): SampledPart {
     cdf[t] = acc;
   }
   const random = rng(seed * 7919);
+  const texel = [0, 0, 0, 0];
   const positions = new Float32Array(3 * n),
     normals = new Float32Array(3 * n),
     colors = new Float32Array(3 * n);
@@ -225,14 +229,19 @@ function sampleMesh(m: Mesh, n: number, seed: number): SampledPart {
     const nl = Math.hypot(normals[3 * i], normals[3 * i + 1], normals[3 * i + 2]) || 1;
     for (let k = 0; k < 3; k++) normals[3 * i + k] /= nl;
     let rgb = [base.r, base.g, base.b];
-    if (tex && uv) {
+    if (tex && chain && uv) {
       const tu = w[0] * uv.getX(ids[0]) + w[1] * uv.getX(ids[1]) + w[2] * uv.getX(ids[2]);
       const tv = w[0] * uv.getY(ids[0]) + w[1] * uv.getY(ids[1]) + w[2] * uv.getY(ids[2]);
       // glTF UV (0, 0) is the top-left texel (three keeps flipY = false for glTF)
-      const x = Math.min(tex.w - 1, Math.floor((tu - Math.floor(tu)) * tex.w));
-      const y = Math.min(tex.h - 1, Math.floor((tv - Math.floor(tv)) * tex.h));
-      const o = 4 * (y * tex.w + x);
-      rgb = [(rgb[0] * tex.data[o]) / 255, (rgb[1] * tex.data[o + 1]) / 255, (rgb[2] * tex.data[o + 2]) / 255];
+      const lod = triangleLod(
+        [pa, pb, pc].map((q) => [q.x, q.y, q.z]),
+        ids.map((k) => [uv.getX(k), uv.getY(k)]),
+        tex.w,
+        tex.h,
+        footprint,
+      );
+      sampleMip(chain, tu, tv, lod, texel);
+      rgb = [rgb[0] * texel[0], rgb[1] * texel[1], rgb[2] * texel[2]];
     }
     if (vcol) {
       for (let k = 0; k < 3; k++) {
