@@ -25,7 +25,8 @@ averages; a cloud's are point samples of it, which alias (a striped shirt at 10 
 pink and black blocks), so the oracles bound from below what a network can do from a cloud.
 
 Views: bent.py's (the test people of scripts/train_default.sh, 2 per depth, person and density at
-720², 1 at 256² with POINTLIFT_BENCH_QUICK=1) at 10 k and 30 k points.
+720², 1 at 256² with POINTLIFT_BENCH_QUICK=1) at 10 k and 30 k points, with point colours
+(generate --colors point, the rule before footprint colours; bench/footprint.py compares the two).
 """
 
 from __future__ import annotations
@@ -107,7 +108,10 @@ def run() -> dict:
 
     meta = read_metadata(MODEL)
     chans = max(4, data_channels(meta))  # the splat code says which pixels a splat covers
-    pairs = PairDataset(views(REPO / ".cache" / "bench_bent", "bent", {"bend": True}), None, channels=chans)
+    # point colours (generate --colors point): what the oracles bound is a cloud whose colours alias
+    pairs = PairDataset(
+        views(REPO / ".cache" / "bench_bent", "bent", {"bend": True}, colors="point"), None, channels=chans
+    )
     sess = ort.InferenceSession(str(MODEL), providers=["CPUExecutionProvider"])
     s = int(meta.get("stride", 1))
     stlpips = M.get("stlpips_alex")
