@@ -101,6 +101,7 @@ def _halve(level: np.ndarray) -> np.ndarray:
 
 
 _CHAINS: dict[tuple[int, bool], tuple[weakref.ref, list[np.ndarray]]] = {}
+_KEEP_CHAINS = 16  # one person's textures (7 on a MakeHuman person), ~21 MB each at 1024²
 
 
 def mip_chain(texture: np.ndarray, premultiplied: bool = False) -> list[np.ndarray]:
@@ -115,6 +116,8 @@ def mip_chain(texture: np.ndarray, premultiplied: bool = False) -> list[np.ndarr
         chain.append(_halve(chain[-1]))
     for k in [k for k, (ref, _) in _CHAINS.items() if ref() is None]:
         del _CHAINS[k]
+    while len(_CHAINS) >= _KEEP_CHAINS:  # a generate run holds every person's textures: keep a few chains only
+        del _CHAINS[next(iter(_CHAINS))]
     _CHAINS[key] = (weakref.ref(texture), chain)
     return chain
 
@@ -225,9 +228,10 @@ def _attributes(
     if part.texture is not None and part.uvs is not None:
         uv = np.einsum("mk,mkd->md", bary, part.uvs[corners].astype(np.float64))
         premultiplied = part.alpha_cutoff is not None
-        rgb, a = sample_texture(part.texture, uv, premultiplied)  # the alpha test reads the point's own texel
-        if footprint > 0:
-            rgb = sample_texture(part.texture, uv, premultiplied, texture_lod(part, corners, footprint))[0]
+        lod = texture_lod(part, corners, footprint) if footprint > 0 else None
+        rgb, a = sample_texture(part.texture, uv, premultiplied, lod)
+        if lod is not None and premultiplied:  # the alpha test reads the point's own texel
+            a = sample_texture(part.texture, uv, premultiplied)[1]
         rgb = rgb * part.base_color[:3]
         alpha = alpha * a
     else:
