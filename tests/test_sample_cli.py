@@ -21,7 +21,7 @@ def run(*args, cwd=None):
 def test_help_explains():
     r = run("--help")
     assert r.returncode == 0
-    for flag in ("--points", "--fraction", "--out", "--time", "--clip", "--seed", "--ascii"):
+    for flag in ("--points", "--fraction", "--colors", "--out", "--time", "--clip", "--seed", "--ascii"):
         assert flag in r.stdout
 
 
@@ -38,6 +38,21 @@ def test_mesh_to_coloured_ply_deterministic(tmp_path):
     assert r.returncode == 0, r.stderr
     assert read_ply(tmp_path / "f.ply").positions.shape == (2, 3)  # half of 4 vertices
     assert (tmp_path / "f.ply").read_bytes().startswith(b"ply\nformat ascii")
+
+
+def test_colour_rule(tmp_path):
+    """Footprint colours (the default) average a texture finer than the sample spacing; --colors point
+    reads the texel at each sample: cloth of stripes two texels wide is grey, or black and white."""
+    stripes = np.zeros((64, 64, 3), np.uint8)
+    stripes[:, (np.arange(64) // 2) % 2 == 1] = 255
+    obj = write_obj_quads(tmp_path / "m", [(0, 0, 1, 1)], texture=stripes)
+    for rule, spread in (("footprint", lambda s: s < 0.1), ("point", lambda s: s > 0.35)):
+        out = tmp_path / f"{rule}.ply"
+        r = run(obj, "--points", 400, "--colors", rule, "--out", out)
+        assert r.returncode == 0, r.stderr
+        assert spread(float(read_ply(out).colors.std())), rule
+    assert run(obj, "--points", 400, "--out", tmp_path / "d.ply").returncode == 0
+    assert (tmp_path / "d.ply").read_bytes() == (tmp_path / "footprint.ply").read_bytes()
 
 
 def test_skinned_at_two_times_and_clip(tmp_path):

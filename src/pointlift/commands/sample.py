@@ -35,6 +35,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help=f"fraction of the dense points (clouds: of their points, default "
         f"{DEFAULT_CLOUD_FRACTION}; meshes: F x vertex count surface samples)",
     )
+    p.add_argument(
+        "--colors",
+        choices=("footprint", "point"),
+        default="footprint",
+        help="a mesh sample's colour: its texture averaged over its share of the surface, or the texel at the point "
+        "(default: %(default)s; a cloud's points keep their own)",
+    )
     p.add_argument("--out", required=True, metavar="CLOUD.ply", help="output PLY (written atomically)")
     p.add_argument(
         "--time",
@@ -63,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
         dense = subject.mesh(args.time, args.clip)
     if dense is None:
         raise fail(args.subject, "holds neither a mesh nor a point cloud")
-    cloud = sparse_input(dense, points=args.points, fraction=args.fraction, seed=args.seed)
+    cloud = sparse_input(dense, points=args.points, fraction=args.fraction, seed=args.seed, colors=args.colors)
     write_ply(cloud, args.out, encoding="ascii" if args.ascii else "binary_little_endian")
     print(f"{args.out}: {len(cloud)} points from {subject.name} ({subject.kind})")
     return 0
