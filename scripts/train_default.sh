@@ -35,6 +35,9 @@ SEED=${SEED:-0}
 # points, normals estimated as the viewer does for a file without them, depth-sensor noise, the
 # lighting switch; every camera a pair of frames 0.25-2 degrees apart for the temporal loss
 VARY=${VARY:---points-range 10000,300000 --estimated-normals 0.3 --noise 0.3 --lit 0.2 --pair-step 2}
+# the temporal term (train --temporal W): 600 steps from the shipped default (footprint data, VIEWS=4) at W=3 and
+# at W=0.5 end equal on the test people: walk flicker 0.921 / 0.841 at 1 / 2 m for both, orbit 0.884 / 0.838 against
+# 0.885 / 0.840, orbit ST-LPIPS 0.642 against 0.641 of the input's; more weight buys nothing measurable
 TEMPORAL=${TEMPORAL:-0.5}
 # a mesh sample's colour (generate --colors): its texture averaged over its share of the surface, as a
 # sensor pixel of that size integrates and as the viewer samples a glTF person (bench/footprint.py);
