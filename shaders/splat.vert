@@ -15,6 +15,7 @@ uniform float u_scale;  // global size multiplier
 uniform float u_density; // the cloud's point spacing / SplatParams.spacing (1: no density scaling)
 uniform int u_orient;   // 0: face the normal (back faces culled), 1: face the camera
 uniform float u_bend;   // 1: bend each splat over its point's curvature, 0: flat (SplatParams.bend)
+uniform float u_dome;   // depth slope of the splat's dome: metres back per metre from its point (SplatParams.dome)
 
 // A splat is a grid of SplatParams.patch x patch vertices (the hosts build it: corners in
 // [-1, 1]^2, two triangles per cell), so that it can bend to the surface; flat, it is the plain
@@ -51,6 +52,7 @@ out vec3 v_color;
 out vec3 v_normal;      // world space, zero when camera-facing
 out vec3 v_world;
 out vec2 v_corner;
+out vec4 v_depth;       // clip (z, w) here, and their change per unit of v_corner's length pushed down the view ray
 
 float splatSize(float dist) {
   if (u_law == 0) return u_lam / max(dist, 1e-6);
@@ -79,7 +81,7 @@ void main() {
     n = normalize(n);
     if (dot(n, toEye) <= 0.0) {          // back face: a degenerate quad outside the clip volume
       gl_Position = vec4(2.0, 2.0, 2.0, 1.0);
-      v_color = color; v_normal = n; v_world = c; v_corner = position.xy;
+      v_color = color; v_normal = n; v_world = c; v_corner = position.xy; v_depth = vec4(0.0, 1.0, 0.0, 0.0);
       return;
     }
     vec3 ref = abs(n.y) < 0.99 ? vec3(0.0, 1.0, 0.0) : vec3(1.0, 0.0, 0.0);
@@ -107,4 +109,9 @@ void main() {
   v_normal = n;
   v_world = world;
   v_corner = position.xy;
+  // The dome (splat.frag): a fragment at v_corner's length l lies u_dome * half_size * l further
+  // down the ray from the eye to the point. Clip coordinates are linear in the world position, so
+  // its clip (z, w) is v_depth.xy + l * v_depth.zw, exact under perspective-correct interpolation.
+  vec4 push = projectionMatrix * viewMatrix * vec4(-toEye / dist, 0.0);
+  v_depth = vec4(gl_Position.zw, (u_dome * half_size) * push.zw);
 }

@@ -108,6 +108,35 @@ def test_depth_test_near_point_wins_regardless_of_order(r8, order):
     assert tuple(rgb[64, 57]) == (0, 0, 255)  # the far splat alone
 
 
+@pytest.mark.parametrize("dome", [0.25, 1.0])
+def test_dome_gives_each_pixel_its_nearest_point(r8, dome):
+    """Domed splats of one flat surface share their overlaps as a Voronoi diagram does: each pixel
+    shows the nearest of the points whose squares cover it (a brute-force reference). Flat (dome 0),
+    whichever square the depth test keeps first covers its neighbours' nearer pixels."""
+    cam = front_camera(size=256, dist=1.0)
+    rng = np.random.default_rng(3)
+    points = np.c_[rng.uniform(-0.15, 0.15, (20, 2)), np.zeros(20)]
+    colours = rng.integers(0, 256, (20, 3)) / 255.0
+    c = cloud(points, colours, np.tile([0.0, 0.0, 1.0], (20, 1)))
+    splat = {"law": "poly", "c": 0.15, "d": 0.0, "e": 0.0, "bend": False}  # 0.15 m squares facing the camera
+    domed = r8.render_cloud(c, cam, SplatParams(**splat, dome=dome)).rgb8().astype(int)
+    flat = r8.render_cloud(c, cam, SplatParams(**splat, dome=0.0)).rgb8().astype(int)
+
+    uv = cam.project(points)[:, :2]
+    half = 0.15 * cam.focal / 1.0 / 2  # px, the plane at view depth 1 m
+    ys, xs = np.mgrid[:256, :256] + 0.5
+    dx, dy = xs[..., None] - uv[:, 0], ys[..., None] - uv[:, 1]  # (H, W, points)
+    cheb = np.maximum(abs(dx), abs(dy))
+    dist = np.where(cheb < half, np.hypot(dx, dy), 1e9)  # only the squares that cover the pixel
+    first, second = np.sort(dist, axis=-1)[..., :2].transpose(2, 0, 1)
+    clear = (first < 1e9) & (second - first > 1.0)  # off the Voronoi edges
+    clear &= (abs(cheb - half) > 1.0).all(axis=-1)  # and off every square's rasterised edge
+    want = np.rint(colours[np.argmin(dist, axis=-1)] * 255).astype(int)
+    assert clear.sum() > 4000
+    assert (abs(domed - want).max(axis=-1) <= 1)[clear].mean() > 0.995
+    assert (abs(flat - want).max(axis=-1) <= 1)[clear].mean() < 0.5  # the reference tells the two apart
+
+
 def test_disk_covers_a_quarter_pi_of_the_square(r8):
     cam = front_camera()
     square = SplatParams(law="inverse", lam=2.4, orient="camera")

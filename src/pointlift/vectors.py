@@ -76,6 +76,8 @@ def _invalid_params() -> list[dict]:
         {"patch": 9},
         {"patch": 2.5},
         {"patch": True},
+        {"dome": -0.5},
+        {"dome": "0.5"},
     ]
     out = []
     for b in bad:

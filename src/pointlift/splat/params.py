@@ -98,6 +98,12 @@ class SplatParams:
     (the square's own 2, its corners bent in: as cheap as flat). With the default model 3 scores within
     2-4 % of 4, 2 between 4 and flat squares (bench/patch.py). The viewer draws flat splats as the
     plain square."""
+    dome: float = 0.5
+    """Depth slope of a splat: each fragment lies ``dome`` x its distance from the point further from
+    the eye, so overlapping splats of one surface share their pixels by the nearest point (a Voronoi
+    cell) rather than by which square is a hair in front; 0: flat squares' depth. 0.5 lowers the raw
+    input's L1 by 1-26 % and its 1-SSIM by 2-32 % from 10 k to 300 k points on the test people, and its
+    frame-to-frame change on a walking person by a third (bench/dome.py)."""
     lighting: bool = False
     """Blinn-Phong with a directional light (off: colours as stored)."""
     light_dir: list = field(default_factory=lambda: [0.3, 0.8, 0.5])
@@ -132,6 +138,10 @@ class SplatParams:
             raise ValueError(f"poly law needs 0 < a <= b, got a={self.a}, b={self.b}")
         if not (isinstance(self.spacing, (int, float)) and math.isfinite(self.spacing) and self.spacing >= 0):
             raise ValueError(f"spacing must be a finite number >= 0 (metres), got {self.spacing!r}")
+        if isinstance(self.dome, bool) or not (
+            isinstance(self.dome, (int, float)) and math.isfinite(self.dome) and self.dome >= 0
+        ):
+            raise ValueError(f"dome must be a finite number >= 0, got {self.dome!r}")
 
     # --- the law -----------------------------------------------------------
     def size(self, dist):

@@ -212,6 +212,7 @@ class Renderer:
                 _set(prog, "u_density", float(density))
                 _set(prog, "u_orient", 0 if params.orient == "normal" else 1)
                 _set(prog, "u_bend", 1.0 if params.bend else 0.0)
+                _set(prog, "u_dome", float(params.dome))
                 _set(prog, "u_shape", 0 if params.shape == "square" else 1)
                 self._set_lighting(prog, params)
                 # flat or bent, the same patch: on flat ground a bent splat draws the same bytes (the viewer

@@ -27,6 +27,7 @@ export class SplatMaterial extends RawShaderMaterial {
         u_scale: { value: 1 },
         u_orient: { value: 0 },
         u_bend: { value: 1 },
+        u_dome: { value: 0 },
         // per person: density_scale of its cloud (Materials.bindDensity sets it before each draw)
         u_density: { value: 1 },
         u_shape: { value: 0 },
@@ -55,6 +56,7 @@ export class SplatMaterial extends RawShaderMaterial {
     u.u_scale.value = p.scale;
     u.u_orient.value = p.orient === 'normal' ? 0 : 1;
     u.u_bend.value = p.bend ? 1 : 0;
+    u.u_dome.value = p.dome;
     u.u_shape.value = p.shape === 'square' ? 0 : 1;
     u.u_lighting.value = p.lighting ? 1 : 0;
     (u.u_lightDir.value as Vector3).set(...p.light_dir);

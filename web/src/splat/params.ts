@@ -41,6 +41,12 @@ export interface SplatParams {
    * square's own 2, its corners bent in: as cheap as flat). bench/patch.py scores each.
    */
   patch: number;
+  /**
+   * Depth slope of a splat: each fragment lies `dome` x its distance from the point further from
+   * the eye, so overlapping splats of one surface share their pixels by the nearest point (a
+   * Voronoi cell); 0: flat squares' depth (bench/dome.py).
+   */
+  dome: number;
   /** Blinn-Phong with a directional light. */
   lighting: boolean;
   /** Direction towards the light, world space. */
@@ -77,6 +83,7 @@ export function defaultSplatParams(): SplatParams {
     orient: 'normal',
     bend: true,
     patch: 4,
+    dome: 0.5,
     lighting: false,
     light_dir: [0.3, 0.8, 0.5],
     ambient: 0.35,
@@ -121,6 +128,9 @@ export function validate(p: SplatParams): void {
   }
   if (typeof p.spacing !== 'number' || !Number.isFinite(p.spacing) || p.spacing < 0) {
     throw new Error(`spacing must be a finite number >= 0 (metres), got ${p.spacing}`);
+  }
+  if (typeof p.dome !== 'number' || !Number.isFinite(p.dome) || p.dome < 0) {
+    throw new Error(`dome must be a finite number >= 0, got ${JSON.stringify(p.dome)}`);
   }
 }
 

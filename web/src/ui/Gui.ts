@@ -97,6 +97,8 @@ export class Gui {
     law.add(p, 'bend').name('bend to surface').onChange(apply);
     // vertices per side of a bent splat: 4 (18 triangles, what the default model trained on), 3 (8), 2 (as cheap as flat)
     law.add(p, 'patch', [2, 3, 4]).name('bend patch').onChange(apply);
+    // depth slope of each splat: overlapping splats share pixels by the nearest point (0: flat squares)
+    law.add(p, 'dome', 0, 2, 0.05).name('dome depth').onChange(apply);
     lit.add(p, 'lighting').onChange(apply);
     const dir = { x: p.light_dir[0], y: p.light_dir[1], z: p.light_dir[2] };
     for (const k of ['x', 'y', 'z'] as const) {

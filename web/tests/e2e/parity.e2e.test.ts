@@ -56,8 +56,9 @@ const CASES: {
     eye: [0.2, 1.6, 0.9],
     target: [0, 1.5, 0],
     fov: 50,
-    // flat: bent, the two rasterisers break this view's many near depth ties between overlapping
-    // squares differently (29.7 dB bent, 30.5 flat); the forearm case below holds bent close-ups
+    // flat: bent, the two rasterisers broke this view's many near depth ties between overlapping
+    // squares differently (29.7 dB bent, 30.5 flat, before the dome); the forearm case below holds
+    // bent close-ups
     params: { ...DENSE, lighting: true, bend: false },
   },
   {
@@ -66,6 +67,14 @@ const CASES: {
     target: [0, 0.95, 0],
     fov: 50,
     params: { ...DENSE, bend: false },
+  },
+  {
+    // every other case draws the default dome; this one the squares' own flat depth
+    name: 'flat depth (dome 0)',
+    eye: [0.5, 1.2, 2.2],
+    target: [0, 0.95, 0],
+    fov: 50,
+    params: { ...DENSE, dome: 0 },
   },
   {
     // the forearm and hand (radii 3.5-4 cm) fill the frame: bent and flat splats differ most at
