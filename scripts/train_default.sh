@@ -285,6 +285,7 @@ if int(e["WALKERS"]):
 
 side = man.splat.get('patch', 4)
 bent = f", bent over each point's curvature on {side} x {side} patches" if man.splat.get("bend") else ""
+bent += f", their depth domed (`SplatParams.dome` {man.splat['dome']})" if man.splat.get("dome") else ""
 card = f"""# pointlift default model (`model.onnx`)
 
 Architecture **{info['arch']}** ({info['params']:,} parameters, stride {info.get('stride', 8)}), input {layout}, output RGB in [0, 1],
