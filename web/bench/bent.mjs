@@ -26,20 +26,20 @@ try {
   await page.waitForFunction(() => window.pointlift?.ready === true, null, { timeout: 60000 });
   const rows = [];
   for (const count of counts) {
-    for (const { bend, patch, dome } of splats) {
+    for (const splat of splats) {
       for (const mode of ['splat', 'instanced']) {
-        const r = await page.evaluate(({ count, bend, patch, dome, mode }) => {
+        const r = await page.evaluate(({ count, splat, mode }) => {
           const api = window.pointlift;
           api.setLooping(false);
           api.loadSynthetic(count, 1);
-          api.setParams(dome === undefined ? { bend, patch } : { bend, patch, dome });
+          api.setParams(splat);
           api.setMode(mode);
           api.setCamera({ eye: [0, 1.2, 2.0], target: [0, 0.9, 0] });
           return api.timeFrames(20, 2, 6000);
-        }, { count, bend, patch, dome, mode });
-        rows.push({ count, bend, patch, ...(dome === undefined ? {} : { dome }), mode, ...r });
-        const domed = dome === undefined ? '' : `, dome ${dome}`;
-        process.stderr.write(`${count} points, bend ${bend}, patch ${patch}${domed}, ${mode}: ${r.medianMs.toFixed(1)} ms (${r.frames} frames)\n`);
+        }, { count, splat, mode });
+        rows.push({ count, ...splat, mode, ...r });
+        const domed = splat.dome === undefined ? '' : `, dome ${splat.dome}`;
+        process.stderr.write(`${count} points, bend ${splat.bend}, patch ${splat.patch}${domed}, ${mode}: ${r.medianMs.toFixed(1)} ms (${r.frames} frames)\n`);
       }
     }
   }
