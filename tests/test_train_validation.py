@@ -52,6 +52,19 @@ def test_views_spread_over_depths_and_densities_when_the_dataset_has_levels(data
     assert sorted(spread_over_depths(views, 16, levels=True)) == list(range(16))
 
 
+def test_a_pick_of_one_view_per_depth_and_density_shows_every_person_at_each(tmp_path):
+    # 3 people x 4 depths x 4 levels: 16 views, one per (depth, density), used to show the
+    # alphabetically first person alone; each depth's and each density's views now show all three
+    views = PairDataset(
+        make_dataset(tmp_path / "d", subjects=("ann", "bob", "cid"), views_per_depth=1, levels=LEVELS)
+    ).views
+    picked = [views[i] for i in spread_over_depths(views, 16, levels=True)]
+    assert len({(v.depth, v.points) for v in picked}) == 16
+    for key in ("depth", "points"):
+        for value in {getattr(v, key) for v in picked}:
+            assert {v.subject for v in picked if getattr(v, key) == value} == {"ann", "bob", "cid"}, (key, value)
+
+
 def test_validation_and_monitor_on_their_own_datasets_choose_best_on_the_ratio_and_resume(data, tmp_path):
     info = train(_cfg(data, tmp_path / "r", val_data=str(data["val"]), monitor_data=str(data["test"])))
     assert info["val_score"] == "density_ratio"

@@ -32,7 +32,7 @@ import torch
 
 from .atomic import atomic_path, atomic_write
 from .config_cli import option
-from .data.dataset import PairDataset, has_levels, spread_over_depths
+from .data.dataset import PairDataset, has_levels, spread_over_depths, subject_turns
 from .errors import fail
 from .export import export_run, run_onnx
 from .model_meta import data_channels, validate_model
@@ -127,7 +127,11 @@ def choose_units(views: list, n: int | None, levels: bool = False) -> list[list[
         rank[u[0]] = seen.get((v.depth, v.subject), 0)
         seen[(v.depth, v.subject)] = rank[u[0]] + 1
         by_depth.setdefault(v.depth, []).append(u)
-    lists = [sorted(by_depth[d], key=lambda u: (rank[u[0]], views[u[0]].subject, u[0])) for d in sorted(by_depth)]
+    turn = subject_turns([v.subject for v in views])  # each depth's queue of people turned by one more
+    lists = [
+        sorted(by_depth[d], key=lambda u: (rank[u[0]], turn(views[u[0]].subject, k), u[0]))
+        for k, d in enumerate(sorted(by_depth))
+    ]
     out: list[list[int]] = []
     while sum(len(u) for u in out) < n and any(lists):
         for lst in lists:

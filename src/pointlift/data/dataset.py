@@ -17,7 +17,7 @@ state to carry.
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -141,16 +141,32 @@ def spread_over_depths(views: Sequence[ViewRecord], n: int | None, levels: bool 
         seen[key] = rank[-1] + 1
         by_group.setdefault(group(v), []).append(i)
     order = sorted(by_group)
+    ds, ps = sorted({g[0] for g in order}), sorted({g[-1] for g in order})
+    cell = {g: (ds.index(g[0]), ps.index(g[-1]) if levels else 0) for g in order}  # (row, column) of the table
     if levels:  # diagonals of the depth x density table first: a few views already span both
-        ds, ps = sorted({g[0] for g in order}), sorted({g[1] for g in order})
-        order.sort(key=lambda g: ((ps.index(g[1]) - ds.index(g[0])) % len(ps), ds.index(g[0])))
-    lists = [sorted(by_group[g], key=lambda i: (rank[i], views[i].subject, i)) for g in order]
+        order.sort(key=lambda g: ((cell[g][1] - cell[g][0]) % len(ps), cell[g][0]))
+    # each group's queue of people turned by its row + column: every depth and every density sees them all
+    turn = subject_turns([v.subject for v in views])
+
+    def queue(g: tuple) -> list[int]:
+        k = sum(cell[g])
+        return sorted(by_group[g], key=lambda i: (rank[i], turn(views[i].subject, k), i))
+
+    lists = [queue(g) for g in order]
     out: list[int] = []
     while len(out) < n:
         for lst in lists:
             if lst and len(out) < n:
                 out.append(lst.pop(0))
     return sorted(out)
+
+
+def subject_turns(subjects: Sequence[str]) -> Callable[[str, int], int]:
+    """``turn(subject, k)``: the subject's place in a group's queue of a round-robin pick, the queue
+    (people in name order) turned by ``k``. Unturned, every group put the same person first, and 16
+    views over the 16 groups of depth x density showed one validation person of three."""
+    names = sorted(set(subjects))
+    return lambda subject, k: (names.index(subject) - k) % len(names)
 
 
 def has_levels(manifest: Manifest) -> bool:
