@@ -10,7 +10,19 @@ remove, each scored as `pointlift eval` scores (ST-LPIPS alex, 1-SSIM, model / r
 - both;
 - blind erosion: covered pixels within ``ERODE`` x the splat's edge (in pixels, at the view's
   depth and density) of the background set to it, no target needed; on the input and on the
-  shipped model's output.
+  shipped model's output;
+- pull-push: the holes given the input's own colours, the covered pixels' mean at the finest level
+  of a 2x pyramid that has any (``pull_push``), once where the target says the holes are (the
+  oracle's where, the input's what) and once where a closing of ``CLOSE`` x the splat's edge fills
+  the coverage (no target needed), on the input and on the shipped model's output.
+
+On domed splats (bench/results, 24 views per density) the pull-push rows part the holes' error in
+two. Their colours are nearly the target's: the true holes pull-pushed score ST-LPIPS 0.701x / 0.586x
+the input at 10 k / 30 k points, filled from the target 0.693x / 0.582x. Where they are is the hard
+part: at 10 k points most holes are the rims of fingers and thin limbs that too few points reach,
+and a blind closing finds some of them and fills gaps between limbs too (0.851x / 0.678x). Even so,
+at 30 k points the blind fill alone beats the shipped model (0.714x), and on the model's output it
+takes it to 0.839x / 0.711x: a fill before the net, trained with it, is where to look next.
 
 The squares at the outline stick out past the person by up to half a splat, tens of pixels at
 10 k points and 1 m: a net that knew where the outline is would remove most of the error there.
@@ -37,6 +49,11 @@ MODEL = Path(os.environ.get("POINTLIFT_SPILL_MODEL", REPO / "models/default/mode
 LEVELS = (10000, 30000)
 ERODE = 0.15
 """Blind erosion radius as a share of the splat's edge (0.3 and 0.45 were worse at both densities)."""
+CLOSE = 0.15
+"""Closing radius of the blind pull-push fill as a share of the splat's edge (0.25, 0.35 and 0.5 were
+worse at 10 k points, 0.25 the same at 30 k)."""
+PYRAMID = 8
+"""Levels of the pull-push pyramid: 2^8 px, more than the widest hole at 720 px."""
 
 
 def eval_set(work: Path) -> Path:
@@ -59,6 +76,29 @@ def splat_px(manifest, view) -> float:
     params = SplatParams.from_dict(manifest.splat)
     focal = view.intrinsics[0][0]
     return focal * float(params.size(view.depth)) * math.sqrt(1e5 / view.points) / view.depth
+
+
+def pull_push(rgb: torch.Tensor, covered: torch.Tensor) -> torch.Tensor:
+    """Each uncovered pixel's colour from the covered ones (a normalised-convolution pyramid): the
+    mean of the covered pixels in its 2^l block at the finest level l that has any, bilinear
+    between blocks; covered pixels keep their own."""
+    w = covered.to(rgb.dtype)
+    levels = [(rgb * w, w)]
+    for _ in range(PYRAMID):
+        c, wl = levels[-1]
+        levels.append((F.avg_pool2d(c, 2, ceil_mode=True), F.avg_pool2d(wl, 2, ceil_mode=True)))
+    c, wl = levels[-1]
+    colour = c / wl.clamp_min(1e-8)
+    for c, wl in reversed(levels[:-1]):
+        up = F.interpolate(colour, size=c.shape[-2:], mode="bilinear", align_corners=False)
+        colour = torch.where(wl > 0, c / wl.clamp_min(1e-8), up)
+    return colour
+
+
+def closing(covered: torch.Tensor, r: int) -> torch.Tensor:
+    """``covered`` closed by a (2r + 1)² square: gaps narrower than about 2r filled."""
+    grown = F.max_pool2d(covered.float(), 2 * r + 1, 1, r)
+    return F.max_pool2d(1 - grown, 2 * r + 1, 1, r) < 0.5
 
 
 Scores = dict[tuple[int, str], list[tuple[float, float]]]
@@ -120,8 +160,11 @@ def run() -> dict:
             rgb, covered = x[:, :3], x[:, 3:4] > 0
             white = torch.ones_like(rgb)
             out = rgb_of(run_onnx(sess, x[:, : data_channels(meta)], meta))
-            r = max(1, round(ERODE * splat_px(pairs.manifest, view)))
+            px = splat_px(pairs.manifest, view)
+            r = max(1, round(ERODE * px))
             near_bg = F.max_pool2d((~covered).float(), 2 * r + 1, 1, r) > 0
+            filled = pull_push(rgb, covered)
+            closed = closing(covered, max(1, round(CLOSE * px))) & ~covered
             images = {
                 "raw input": rgb,
                 "shipped model": out,
@@ -130,6 +173,11 @@ def run() -> dict:
                 "input, both (oracle)": torch.where(person & ~covered, y, torch.where(person, rgb, white)),
                 f"input, eroded {ERODE} splat": torch.where(near_bg, white, rgb),
                 f"shipped model, eroded {ERODE} splat": torch.where(near_bg, white, out),
+                "input, true holes pull-pushed (oracle where)": torch.where(person & ~covered, filled, rgb),
+                f"input, closed {CLOSE} splat and pull-pushed": torch.where(closed, filled, rgb),
+                f"shipped model, closed {CLOSE} splat and pull-pushed": torch.where(
+                    closed, pull_push(out, covered), out
+                ),
             }
             score(scores, view.points, images, y, stlpips)
             spill = covered & ~person
@@ -167,6 +215,9 @@ def run() -> dict:
             "spill pixels its output draws as background (every channel within 0.1 of it), mean over views",
             f"eroded: covered pixels within {ERODE} x the splat's edge in pixels (at the view's depth, spacing "
             "scaled by sqrt(100 k / points)) of uncovered ones set to the background",
+            "pull-pushed: pixels given the mean colour of the covered ones in the smallest 2^l block around them "
+            f"that has any; where: the target's holes (oracle), or the pixels a closing of {CLOSE} x the splat's "
+            "edge adds to the coverage (blind)",
         ],
     }
 
