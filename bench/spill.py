@@ -95,10 +95,14 @@ def pull_push(rgb: torch.Tensor, covered: torch.Tensor) -> torch.Tensor:
     return colour
 
 
+def grow(mask: torch.Tensor, r: int) -> torch.Tensor:
+    """``mask`` (bool) dilated by a (2r + 1)² square."""
+    return F.max_pool2d(mask.float(), 2 * r + 1, 1, r) > 0
+
+
 def closing(covered: torch.Tensor, r: int) -> torch.Tensor:
     """``covered`` closed by a (2r + 1)² square: gaps narrower than about 2r filled."""
-    grown = F.max_pool2d(covered.float(), 2 * r + 1, 1, r)
-    return F.max_pool2d(1 - grown, 2 * r + 1, 1, r) < 0.5
+    return ~grow(~grow(covered, r), r)
 
 
 Scores = dict[tuple[int, str], list[tuple[float, float]]]
@@ -161,8 +165,7 @@ def run() -> dict:
             white = torch.ones_like(rgb)
             out = rgb_of(run_onnx(sess, x[:, : data_channels(meta)], meta))
             px = splat_px(pairs.manifest, view)
-            r = max(1, round(ERODE * px))
-            near_bg = F.max_pool2d((~covered).float(), 2 * r + 1, 1, r) > 0
+            near_bg = grow(~covered, max(1, round(ERODE * px)))
             filled = pull_push(rgb, covered)
             closed = closing(covered, max(1, round(CLOSE * px))) & ~covered
             images = {
