@@ -41,9 +41,9 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 
 from _variants import QUICK, REPO, _path, pl, script_default, splat_tag
+from pointlift.splat.fill import closing, grow, pull_push
 
 MODEL = Path(os.environ.get("POINTLIFT_SPILL_MODEL", REPO / "models/default/model.onnx"))
 LEVELS = (10000, 30000)
@@ -52,8 +52,6 @@ ERODE = 0.15
 CLOSE = 0.15
 """Closing radius of the blind pull-push fill as a share of the splat's edge (0.25, 0.35 and 0.5 were
 worse at 10 k points, 0.25 the same at 30 k)."""
-PYRAMID = 8
-"""Levels of the pull-push pyramid: 2^8 px, more than the widest hole at 720 px."""
 
 
 def eval_set(work: Path) -> Path:
@@ -76,33 +74,6 @@ def splat_px(manifest, view) -> float:
     params = SplatParams.from_dict(manifest.splat)
     focal = view.intrinsics[0][0]
     return focal * float(params.size(view.depth)) * math.sqrt(1e5 / view.points) / view.depth
-
-
-def pull_push(rgb: torch.Tensor, covered: torch.Tensor) -> torch.Tensor:
-    """Each uncovered pixel's colour from the covered ones (a normalised-convolution pyramid): the
-    mean of the covered pixels in its 2^l block at the finest level l that has any, bilinear
-    between blocks; covered pixels keep their own."""
-    w = covered.to(rgb.dtype)
-    levels = [(rgb * w, w)]
-    for _ in range(PYRAMID):
-        c, wl = levels[-1]
-        levels.append((F.avg_pool2d(c, 2, ceil_mode=True), F.avg_pool2d(wl, 2, ceil_mode=True)))
-    c, wl = levels[-1]
-    colour = c / wl.clamp_min(1e-8)
-    for c, wl in reversed(levels[:-1]):
-        up = F.interpolate(colour, size=c.shape[-2:], mode="bilinear", align_corners=False)
-        colour = torch.where(wl > 0, c / wl.clamp_min(1e-8), up)
-    return colour
-
-
-def grow(mask: torch.Tensor, r: int) -> torch.Tensor:
-    """``mask`` (bool) dilated by a (2r + 1)² square."""
-    return F.max_pool2d(mask.float(), 2 * r + 1, 1, r) > 0
-
-
-def closing(covered: torch.Tensor, r: int) -> torch.Tensor:
-    """``covered`` closed by a (2r + 1)² square: gaps narrower than about 2r filled."""
-    return ~grow(~grow(covered, r), r)
 
 
 Scores = dict[tuple[int, str], list[tuple[float, float]]]

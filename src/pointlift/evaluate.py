@@ -213,7 +213,8 @@ def evaluate(
     meta = validate_model(onnx_path)  # parses, checks, metadata present: else one line
     if subjects is None:
         subjects = run_val
-    pairs = PairDataset(dataset, subjects, channels=data_channels(meta))  # the splat code too where the filter reads it
+    # the splat code too where the filter or the fill reads it; each input filled as the viewer fills it
+    pairs = PairDataset(dataset, subjects, channels=data_channels(meta), fill=meta.get("fill", {}).get("close", 0.0))
     if len(pairs) == 0:
         raise fail(Path(dataset) / "manifest.json", "no views to evaluate")
     levels = has_levels(pairs.manifest)
@@ -250,7 +251,7 @@ def evaluate(
             for i in u:  # every frame once, in order: each consecutive pair scored from what is at hand
                 sample = pairs[i]
                 x_in = crop_to_stride(sample["input"], s)[None]  # what the model takes (RGB or RGB + code)
-                x = rgb_of(x_in)  # the raw input image, scored as the baseline
+                x = rgb_of(crop_to_stride(sample.get("raw", sample["input"]), s)[None])  # the raw input: the baseline
                 y = crop_to_stride(sample["target"], s)[None]
                 m = crop_to_stride(sample["mask"], s)
                 out_img = rgb_of(run_onnx(sess, x_in, meta))

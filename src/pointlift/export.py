@@ -27,7 +27,7 @@ import torch
 from .atomic import atomic_path
 from .errors import PointliftError, fail
 from .model_meta import read_metadata, write_metadata
-from .nn.arch import apply_filter, build, data_channels, filter_spec, in_channels
+from .nn.arch import apply_filter, build, data_channels, fill_spec, filter_spec, in_channels
 from .nn.checkpoint import load_checkpoint_dict
 from .nn.losses import EXTRA_TERMS
 from .splat.params import SplatParams
@@ -198,10 +198,11 @@ def export_model(
         "input_channels": in_channels(model),
         **meta,
     }
-    full.pop("filter", None)  # the graph's contract: the model's own filter or none, whatever ``meta`` carried
-    spec = filter_spec(model)
-    if spec:
-        full["filter"] = spec
+    # the graph's contract: the model's own filter and fill or none, whatever ``meta`` carried
+    for key, spec in (("filter", filter_spec(model)), ("fill", fill_spec(model))):
+        full.pop(key, None)
+        if spec:
+            full[key] = spec
     write_metadata(proto, full)
     with atomic_path(out) as tmp:
         onnx.save(proto, str(tmp))

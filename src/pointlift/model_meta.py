@@ -34,6 +34,9 @@ KEYS = {
     "pointlift.filter": "JSON {'sigma': px, 'coverage': 'splat code'}, only where the graph leaves its output unfiltered and "
     "unclipped: the consumer applies the reconstruction filter over the pixels where the splat code of the input's splat "
     "image is above 0, then clips to [0, 1] (nn.arch.apply_filter)",
+    "pointlift.fill": "JSON {'close': c}, only for a model trained on filled splat images: before the graph, the consumer "
+    "fills the gaps a closing of the coverage (splat code > 0) by c x the splat's edge in pixels finds with pull-push "
+    "colours (splat.fill.fill_holes; in the viewer web/src/nn/fill.ts)",
     "pointlift.training": "JSON: dataset, steps, loss and the weights of the terms beside it, the share of recoloured crops, wall time, hardware, arch_kwargs (the design)",
 }
 LAYOUTS = {3: "NCHW float32 RGB [0,1]", 4: "NCHW float32 RGBA [0,1], A = splat code"}
@@ -43,7 +46,14 @@ the output's first three channels are the image (RGB [0,1]), any others are igno
 without ``input_channels`` (older files) takes RGB."""
 FILTER_COVERAGE = "splat code"
 """What a ``filter``'s coverage is read from: the splat code (LAYOUTS[4]'s A) above 0, the one kind there is."""
-JSON_KEYS = {"pointlift.splat", "pointlift.input_points", "pointlift.eval", "pointlift.training", "pointlift.filter"}
+JSON_KEYS = {
+    "pointlift.splat",
+    "pointlift.input_points",
+    "pointlift.eval",
+    "pointlift.training",
+    "pointlift.filter",
+    "pointlift.fill",
+}
 
 
 def write_metadata(model: onnx.ModelProto, meta: dict) -> None:
@@ -135,6 +145,8 @@ def validate_model(path: str | os.PathLike) -> dict:
             path,
             f"bad pointlift metadata (filter {json.dumps(meta['filter'])}: expected a positive sigma and coverage 'splat code')",
         )
+    if "fill" in meta and not _good_fill(meta["fill"]):
+        raise fail(path, f"bad pointlift metadata (fill {json.dumps(meta['fill'])}: expected a positive close)")
     foreign = sorted({f"{n.domain}.{n.op_type}" for n in model.graph.node if n.domain not in SUPPORTED_DOMAINS})
     if foreign:
         raise fail(path, f"uses operators the viewer cannot run: {', '.join(foreign[:5])}")
@@ -152,7 +164,15 @@ def _good_filter(spec: object) -> bool:
     return isinstance(sigma, (int, float)) and not isinstance(sigma, bool) and 0 < sigma < 1e6
 
 
+def _good_fill(spec: object) -> bool:
+    """A ``fill`` the viewer and splat.fill can apply: {'close': c} with c a positive, finite fraction of the splat edge."""
+    if not isinstance(spec, dict) or set(spec) != {"close"}:
+        return False
+    close = spec["close"]
+    return isinstance(close, (int, float)) and not isinstance(close, bool) and 0 < close < 1e3
+
+
 def data_channels(meta: dict) -> int:
     """Channels of the splat image a model is run on (read_metadata's dict): its graph's
-    ``input_channels``, and 4 where its ``filter`` reads the splat code (channel 3, LAYOUTS[4])."""
-    return 4 if meta.get("filter") else int(meta.get("input_channels", 3))
+    ``input_channels``, and 4 where its ``filter`` or its ``fill`` reads the splat code (channel 3, LAYOUTS[4])."""
+    return 4 if meta.get("filter") or meta.get("fill") else int(meta.get("input_channels", 3))

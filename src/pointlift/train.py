@@ -414,20 +414,23 @@ class Trainer:
         train_subjects, val_subjects = split_subjects(cfg.dataset, cfg.val_subjects, cfg.seed, cfg.monitor_subjects)
         cfg.val_subjects = val_subjects
         c = data_channels(self.model)  # the net's input channels, and the splat code where its filter reads it
-        self.pairs = PairDataset(cfg.dataset, train_subjects, first_frames=True, channels=c)
+        fill = float(getattr(self.model, "fill", 0.0))  # its hole fill: every input filled as the viewer fills it
+        self.pairs = PairDataset(cfg.dataset, train_subjects, first_frames=True, channels=c, fill=fill)
         val_pairs = (
-            scoring_data("--val-data", cfg.val_data, manifest, train_subjects + cfg.monitor_subjects, c)
+            scoring_data("--val-data", cfg.val_data, manifest, train_subjects + cfg.monitor_subjects, c, fill)
             if cfg.val_data
-            else PairDataset(cfg.dataset, val_subjects or train_subjects, first_frames=True, channels=c)
+            else PairDataset(cfg.dataset, val_subjects or train_subjects, first_frames=True, channels=c, fill=fill)
         )
         self.val = Scored(val_pairs, cfg.val_views)
         self.mon: Scored | None = None
         if cfg.monitor_data:
             not_theirs = train_subjects + val_subjects + sorted({v.subject for v in val_pairs.views})
-            self.mon = Scored(scoring_data("--monitor-data", cfg.monitor_data, manifest, not_theirs, c), cfg.val_views)
+            self.mon = Scored(
+                scoring_data("--monitor-data", cfg.monitor_data, manifest, not_theirs, c, fill), cfg.val_views
+            )
         elif cfg.monitor_subjects:
             self.mon = Scored(
-                PairDataset(cfg.dataset, cfg.monitor_subjects, first_frames=True, channels=c), cfg.val_views
+                PairDataset(cfg.dataset, cfg.monitor_subjects, first_frames=True, channels=c, fill=fill), cfg.val_views
             )
         if cfg.temporal > 0 and not any(self.pairs.partner_of(i) for i in range(len(self.pairs))):
             raise fail(

@@ -29,14 +29,16 @@ VAL_SCORE = "density_ratio"
 def score_views(
     model: torch.nn.Module, pairs: PairDataset, idx: list[int], device: torch.device, s: int, what: str = "model"
 ) -> list[float]:
-    """ST-LPIPS (alex) of each view in ``idx``: of the model's output, or of the raw input."""
+    """ST-LPIPS (alex) of each view in ``idx``: of the model's output, or of the raw input (unfilled)."""
     fn = metrics.get(VAL_METRIC, device)
     was_training = model.training
     model.eval()
     vals = []
     for i in idx:
         sample = pairs[i]
-        x = crop_to_stride(sample["input"], s)[None].to(device)
+        x = crop_to_stride(sample["input"] if what == "model" else sample.get("raw", sample["input"]), s)[None].to(
+            device
+        )
         y = crop_to_stride(sample["target"], s)[None].to(device)
         out = rgb_of(model(x) if what == "model" else x)
         vals.append(float(fn(out.float(), y).mean()))
@@ -57,10 +59,13 @@ def density_ratio(model: list[float], inputs: list[float], points: list[int | No
     return float(np.mean(ratios)) if ratios else float("nan")
 
 
-def scoring_data(flag: str, folder: str, manifest: Manifest, unseen: list[str], channels: int) -> PairDataset:
+def scoring_data(
+    flag: str, folder: str, manifest: Manifest, unseen: list[str], channels: int, fill: float = 0.0
+) -> PairDataset:
     """The dataset of ``--val-data`` / ``--monitor-data``: its views (frame 0 of tracks), rendered by the
-    training data's splat pass, showing none of the people in ``unseen`` (who train or are scored apart)."""
-    pairs = PairDataset(folder, first_frames=True, channels=channels)
+    training data's splat pass, showing none of the people in ``unseen`` (who train or are scored apart);
+    ``channels`` and ``fill`` as PairDataset's."""
+    pairs = PairDataset(folder, first_frames=True, channels=channels, fill=fill)
     where = Path(folder) / "manifest.json"
     shared = sorted({v.subject for v in pairs.views} & set(unseen))
     if shared:

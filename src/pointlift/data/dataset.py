@@ -16,6 +16,7 @@ state to carry.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
@@ -26,7 +27,9 @@ import torch
 from PIL import Image
 
 from ..errors import fail
-from .manifest import Manifest, ViewRecord
+from ..splat.fill import edge_px, fill_holes, fill_radius
+from ..splat.params import SplatParams
+from .manifest import DENSITY_KEY, Manifest, ViewRecord
 
 PERSON_BIAS = 0.85
 """Probability that a crop is centred on a person pixel (from the mask) rather than anywhere."""
@@ -59,6 +62,24 @@ def load_input(path: str | os.PathLike[str], channels: int = 3) -> torch.Tensor:
     return torch.from_numpy(_read_png(path, mode, "image")).permute(2, 0, 1).float().div_(255.0)
 
 
+def read_density(path: str | os.PathLike[str]) -> float:
+    """The density scale an input PNG's splats were drawn at (its DENSITY_KEY text chunk), or a
+    one-line error naming the file."""
+    try:
+        with Image.open(path) as im:
+            text = getattr(im, "text", {}).get(DENSITY_KEY)
+    except (OSError, ValueError) as exc:
+        raise fail(path, f"cannot read image ({exc})") from None
+    try:
+        density = float(text) if text is not None else math.nan
+    except ValueError:
+        density = math.nan
+    if not (math.isfinite(density) and density > 0):
+        what = "no" if text is None else f"a bad ({text[:20]!r})"
+        raise fail(path, f"has {what} {DENSITY_KEY}, which the model's hole fill needs (regenerate the dataset)")
+    return density
+
+
 def load_mask(path: str | os.PathLike[str]) -> torch.Tensor:
     """8-bit mask PNG -> float32 1HW in [0, 1]."""
     return torch.from_numpy(_read_png(path, "L", "mask"))[None].float().div_(255.0)
@@ -67,7 +88,9 @@ def load_mask(path: str | os.PathLike[str]) -> torch.Tensor:
 class PairDataset(torch.utils.data.Dataset):
     """Whole views of a dataset folder, optionally only some subjects; ``first_frames``: only lone
     views and frame 0 of each track (the others stay reachable as partners); ``channels``: of
-    the input (3: RGB, 4: RGB + splat code, see ``load_input``)."""
+    the input (3: RGB, 4: RGB + splat code, see ``load_input``); ``fill``: the model's hole fill
+    (model metadata ``fill``'s close, 0: none), applied to each input as the viewer applies it
+    (``splat.fill``; the input as drawn is then the sample's ``raw``)."""
 
     def __init__(
         self,
@@ -75,10 +98,13 @@ class PairDataset(torch.utils.data.Dataset):
         subjects: Iterable[str] | None = None,
         first_frames: bool = False,
         channels: int = 3,
+        fill: float = 0.0,
     ) -> None:
         self.folder = Path(folder)
-        self.channels = channels
+        self.channels = 4 if fill > 0 else channels  # the fill finds its gaps from the splat code
+        self.fill = fill
         self.manifest = Manifest.load(self.folder)
+        self.params = SplatParams.from_dict(self.manifest.splat)
         names = {s.name for s in self.manifest.subjects}
         if subjects is not None:
             unknown = sorted(set(subjects) - names)
@@ -104,13 +130,18 @@ class PairDataset(torch.utils.data.Dataset):
 
     def load(self, v: ViewRecord) -> dict[str, Any]:
         """One view's tensors (see ``__getitem__``)."""
-        return {
-            "input": load_input(self.folder / v.input, self.channels),
+        x = load_input(self.folder / v.input, self.channels)
+        sample = {
+            "input": x,
             "target": load_rgb(self.folder / v.target),
             "mask": load_mask(self.folder / v.mask),
             "depth": float(v.depth),
             "id": v.id,
         }
+        if self.fill > 0:
+            edge = edge_px(self.params, v.depth, read_density(self.folder / v.input), v.intrinsics[0][0])
+            sample["raw"], sample["input"] = x, fill_holes(x[None], fill_radius(self.fill, edge))[0]
+        return sample
 
     def __len__(self) -> int:
         return len(self.views)

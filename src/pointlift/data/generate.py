@@ -53,7 +53,7 @@ from ..config_cli import option
 from ..errors import PointliftError, fail
 from ..splat.params import SplatParams
 from .cameras import DEPTHS, ELEVATION_RANGE, FOV_Y_DEG, Camera, ring_camera
-from .manifest import FORMAT_VERSION, Manifest, SubjectRecord, ViewRecord
+from .manifest import DENSITY_KEY, FORMAT_VERSION, Manifest, SubjectRecord, ViewRecord
 from .variation import Draw, draw_cloud
 
 if TYPE_CHECKING:
@@ -530,12 +530,16 @@ def unique_names(names: list[str]) -> list[str]:
 
 
 # --- rendering one view --------------------------------------------------------------
-def png_bytes(array: np.ndarray) -> bytes:
-    """PNG of an (H, W, 4), (H, W, 3) or (H, W) uint8 array, with fixed options (deterministic)."""
-    from PIL import Image
+def png_bytes(array: np.ndarray, text: dict[str, str] | None = None) -> bytes:
+    """PNG of an (H, W, 4), (H, W, 3) or (H, W) uint8 array, with fixed options (deterministic)
+    and ``text`` as tEXt chunks."""
+    from PIL import Image, PngImagePlugin
 
+    info = PngImagePlugin.PngInfo()
+    for key, value in (text or {}).items():
+        info.add_text(key, value)
     buf = io.BytesIO()
-    Image.fromarray(array).save(buf, **PNG_OPTIONS)
+    Image.fromarray(array).save(buf, **PNG_OPTIONS, pnginfo=info)
     return buf.getvalue()
 
 
@@ -553,8 +557,8 @@ class PairWriter:
         self._pool = ThreadPoolExecutor(max_workers=threads, thread_name_prefix="png")
         self._pending: list[Future[Path]] = []
 
-    def write(self, path: Path, array: np.ndarray) -> None:
-        self._pending.append(self._pool.submit(lambda: atomic_write(path, png_bytes(array))))
+    def write(self, path: Path, array: np.ndarray, text: dict[str, str] | None = None) -> None:
+        self._pending.append(self._pool.submit(lambda: atomic_write(path, png_bytes(array, text))))
         if len(self._pending) > 4 * PNG_THREADS:  # bound the images held in memory
             self._pending.pop(0).result()
 
@@ -591,20 +595,24 @@ def render_view(
     rec = job.record
     cam = camera_of(rec, cfg, scene.center)
     lit = replace(cfg.splat, lighting=True) if rec.lit and not cfg.splat.lighting else None
-    sparse = renderer.render_cloud(input_cloud(scene, job, renderer), cam, lit or cfg.splat)
+    cloud = input_cloud(scene, job, renderer)
+    density = renderer.density(cloud, cfg.splat)
+    sparse = renderer.render_cloud(cloud, cam, lit or cfg.splat, density)
     if scene.target_mesh is not None:
         target = renderer.render_mesh(scene.target_mesh, cam, lit or cfg.splat)
     else:
         assert scene.target_cloud is not None and scene.target_params is not None  # no mesh: a cloud target
         params = replace(scene.target_params, lighting=True) if lit else scene.target_params
         target = renderer.render_cloud(scene.target_cloud, cam, params)
-    # the input keeps its alpha, the splat code (a fourth network input); RGB models drop it
-    images = ((rec.input, sparse.rgba8()), (rec.target, target.rgb8()), (rec.mask, target.mask8()))
-    for rel, array in images:
+    # the input keeps its alpha, the splat code (a fourth network input; RGB models drop it), and says
+    # the density scale its splats were drawn at (the hole fill's radius: splat.fill.edge_px)
+    text = {DENSITY_KEY: f"{density:.9g}"}
+    images = ((rec.input, sparse.rgba8(), text), (rec.target, target.rgb8(), None), (rec.mask, target.mask8(), None))
+    for rel, array, chunks in images:
         if writer is None:
-            atomic_write(out / rel, png_bytes(array))
+            atomic_write(out / rel, png_bytes(array, chunks))
         else:
-            writer.write(out / rel, array)
+            writer.write(out / rel, array, chunks)
 
 
 # --- worker processes ------------------------------------------------------------------

@@ -3,7 +3,8 @@
 A dataset is a folder::
 
     manifest.json
-    input/<id>.png    sparse splat render (RGB, 8-bit)
+    input/<id>.png    sparse splat render (RGB and the splat code as alpha, 8-bit); its tEXt
+                      chunk DENSITY_KEY is the density scale its splats were drawn at
     target/<id>.png   dense render of the full mesh / cloud, same camera
     mask/<id>.png     8-bit coverage of the target (255 = person)
 
@@ -22,6 +23,9 @@ from ..atomic import atomic_write
 from ..errors import fail
 
 FORMAT_VERSION = 1
+DENSITY_KEY = "pointlift.density"
+"""An input PNG's text chunk: the splat pass's density scale (``splat.spacing.density_scale``) for its
+cloud, what the hole fill's radius needs (``splat.fill.edge_px``); absent in datasets made before it."""
 
 
 @dataclass

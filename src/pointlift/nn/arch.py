@@ -59,6 +59,7 @@ channel order; they export as single ONNX nodes at any opset.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any, cast
 
@@ -326,10 +327,14 @@ class FastNet(nn.Module):
         coarse: int = 0,
         in_ch: int = 3,
         smooth: float = 0.0,
+        fill: float = 0.0,
     ):
         super().__init__()
         self.stride = stride("fast", coarse=coarse)
         self.in_ch = in_ch
+        if not (math.isfinite(fill) and fill >= 0):
+            raise ValueError(f"fill must be a fraction of the splat edge >= 0, got {fill!r}")
+        self.fill = float(fill)  # the consumer's hole fill before the net (splat.fill; 0: none)
         self._register_load_state_dict_pre_hook(_upgrade_hook)  # files of the earlier layout load too
         # 8x8 patch embedding: a 1x1 conv over space-to-depth by 8 is this strided conv, which reads
         # the image where it is (onnxruntime spent a full-resolution pass on each SpaceToDepth)
@@ -496,6 +501,13 @@ def gaussian3(sigma: float) -> torch.Tensor:
     return (k / k.sum())[None, None]
 
 
+def fill_spec(model: nn.Module) -> dict[str, Any] | None:
+    """The model metadata's ``fill`` of a network: the hole fill (``splat.fill``) its consumer applies
+    to the splat image before it, {'close': fraction of the splat edge}; None when it has none."""
+    close = float(getattr(model, "fill", 0.0) or 0.0)
+    return {"close": close} if close > 0 else None
+
+
 def filter_spec(model: nn.Module) -> dict[str, Any] | None:
     """The model metadata's ``filter`` of a network: its reconstruction filter, which its exported
     graph leaves to the consumer; None when it has none."""
@@ -517,7 +529,9 @@ def apply_filter(spec: dict[str, Any] | None, x: torch.Tensor, y: torch.Tensor) 
 def data_channels(model: nn.Module) -> int:
     """Channels of the splat image a network is run on in Python (model_meta.data_channels): its own
     input channels, and the splat code (channel 3) where its filter reads coverage from it."""
-    return model_meta.data_channels({"input_channels": in_channels(model), "filter": filter_spec(model)})
+    return model_meta.data_channels(
+        {"input_channels": in_channels(model), "filter": filter_spec(model), "fill": fill_spec(model)}
+    )
 
 
 def in_channels(model: nn.Module) -> int:

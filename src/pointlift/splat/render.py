@@ -198,7 +198,7 @@ class Renderer:
         ``density_scale(params, spacing of the cloud)``."""
         params = params or SplatParams()
         if density is None:
-            density = density_scale(params, self.spacing(cloud)) if params.spacing > 0 else 1.0
+            density = self.density(cloud, params)
         with self._bound():
             self._begin(camera, params)
             if len(cloud):
@@ -242,6 +242,10 @@ class Renderer:
                 _set(prog, "u_alphaCutoff", cutoff)
                 vao.render(self._gl.TRIANGLES)
             return self._finish()
+
+    def density(self, cloud: PointCloud, params: SplatParams) -> float:
+        """The density scale ``render_cloud`` draws ``cloud`` at by default (1 with the scaling off)."""
+        return density_scale(params, self.spacing(cloud)) if params.spacing > 0 else 1.0
 
     def spacing(self, cloud: PointCloud) -> float:
         """``cloud_spacing`` of the cloud's positions, measured once per positions array."""
