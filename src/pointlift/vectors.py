@@ -3,7 +3,8 @@
 ``python -m pointlift.vectors OUT_DIR`` writes into OUT_DIR
 
 - ``vectors.json``: SplatParams defaults and field list, size-law samples of both
-  laws (``splat_size``), parameter sets that must be refused, rig cameras
+  laws (``splat_size``), parameter sets that must be refused, the hole fill's radius
+  (``splat.fill``), rig cameras
   (``ring_camera``: eye, view, proj, intrinsics, ``project`` of sample points),
   ``look_at`` cases, and the GLSL ES 3.00 sources ``shader_source`` builds;
 - ``ply/*.ply`` written by ``write_ply`` (ascii, binary little/big endian, uchar
@@ -35,12 +36,37 @@ from .atomic import atomic_write
 from .data.cameras import FOV_Y_DEG, look_at, perspective, ring_camera
 from .errors import PointliftError
 from .shaders import shader_source
+from .splat.fill import edge_px, fill_radius
 from .splat.params import SplatParams, splat_size
 from .fit_vectors import vectors as fit_vectors
 from .format_vectors import gsplat_case, normalise_cases, pcd_cases
 from .density_vectors import curvature_vectors, footprint_vectors, normals_vectors, spacing_vectors
 
 DISTS = [0.05, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.5, 6.0, 8.0, 9.0, 20.0]
+
+
+def _fill_cases() -> list[dict]:
+    """The hole fill's radius (``splat.fill.edge_px``, ``fill_radius``) for a few laws, distances,
+    densities and focals; two land on x.5 and just below it (rounded half up) and one on the floor of 1."""
+    inverse = SplatParams(law="inverse", lam=0.01)
+    cases = [
+        (SplatParams(), 2.2, 1.0, 554.3, 0.15),
+        (SplatParams(), 0.3, 2.5, 1000.0, 0.5),
+        (SplatParams(), 12.0, 0.7, 300.0, 0.15),
+        (SplatParams(law="inverse", lam=0.03, scale=1.7), 1.5, 1.3, 720.0, 0.3),
+        (SplatParams(law="poly", a=1.0, b=4.0, c=0.022, d=0.001, e=0.0002), 3.0, 3.1, 960.0, 0.05),
+        (inverse, 1.0, 1.0, 250.0, 1.0),
+        (inverse, 1.0, 1.0, 249.9, 1.0),
+        (SplatParams(), 4.0, 0.2, 100.0, 0.01),
+    ]
+    out = []
+    for p, dist, density, focal, close in cases:
+        edge = edge_px(p, dist, density, focal)
+        out.append(
+            {"params": p.to_dict(), "dist": dist, "density": density, "focal": focal, "close": close}
+            | {"edge": edge, "radius": fill_radius(close, edge)}
+        )
+    return out
 
 
 def _law_cases() -> list[dict]:
@@ -244,6 +270,7 @@ def write_vectors(out_dir: str | os.PathLike[str]) -> Path:
             "fields": [f.name for f in fields(SplatParams)],
             "laws": _law_cases(),
             "invalid": _invalid_params(),
+            "fill": _fill_cases(),  # the hole fill's radius (web/src/splat/params.ts edgePx, fillRadius)
         },
         "cameras": {
             "fov_y_deg": FOV_Y_DEG,

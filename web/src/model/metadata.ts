@@ -30,6 +30,7 @@ export const JSON_KEYS = new Set([
   'pointlift.eval',
   'pointlift.training',
   'pointlift.filter',
+  'pointlift.fill',
 ]);
 /** Keys whose values are ints (read_metadata's int keys). */
 export const INT_KEYS = new Set(['pointlift.stride', 'pointlift.tile', 'pointlift.input_channels']);
@@ -51,6 +52,8 @@ export interface ModelMetadata {
   training?: unknown;
   /** the reconstruction filter the graph leaves to the viewer (outputFilterOf) */
   filter?: unknown;
+  /** the hole fill the viewer applies to each crop before the graph (holeFillOf) */
+  fill?: unknown;
   [key: string]: unknown;
 }
 
@@ -145,8 +148,41 @@ export function outputFilterOf(meta: { filter?: unknown }): OutputFilter | null 
   return { sigma: sigma as number, coverage: 'splat code' };
 }
 
+/**
+ * A model's hole fill (metadata `fill`, splat.fill): before the graph, the gaps a closing of the coverage
+ * (splat code > 0) by `close` x the splat's edge in pixels finds get pull-push colours (nn/fill.ts).
+ */
+export interface HoleFill {
+  close: number;
+}
+
+/** The model's hole fill, or null when it has none; OnnxError on one the viewer cannot apply (model_meta._good_fill). */
+export function holeFillOf(meta: { fill?: unknown }): HoleFill | null {
+  const f = meta.fill;
+  if (f === undefined || f === null) return null;
+  const close = (f as Record<string, unknown>)?.close;
+  const ok =
+    typeof f === 'object' &&
+    !Array.isArray(f) &&
+    Object.keys(f).length === 1 &&
+    typeof close === 'number' &&
+    close > 0 &&
+    close < 1e3;
+  if (!ok)
+    throw new OnnxError(
+      `model metadata pointlift.fill is ${JSON.stringify(f)}: it needs a positive close (a fraction of the splat edge)`,
+    );
+  return { close: close as number };
+}
+
 /** Channels of the splat image a model is run on (model_meta.data_channels): its graph's input channels, and 4 where
- * its filter reads the splat code (channel 3). */
-export function dataChannelsOf(meta: { input_channels?: unknown; layout?: unknown; filter?: unknown }): InputChannels {
-  return outputFilterOf(meta) ? 4 : inputChannelsOf(meta);
+ * its filter or its hole fill reads the splat code (channel 3). */
+export function dataChannelsOf(meta: {
+  input_channels?: unknown;
+  layout?: unknown;
+  filter?: unknown;
+  fill?: unknown;
+}): InputChannels {
+  const code = outputFilterOf(meta) !== null || holeFillOf(meta) !== null;
+  return code ? 4 : inputChannelsOf(meta);
 }

@@ -13,9 +13,18 @@
  * wait in Chromium).
  */
 import type { WebGLRenderer } from 'three';
-import { type InputChannels, type OutputFilter, inputChannelsOf, outputFilterOf } from '../model/metadata';
+import {
+  type HoleFill,
+  type InputChannels,
+  type OutputFilter,
+  holeFillOf,
+  inputChannelsOf,
+  outputFilterOf,
+} from '../model/metadata';
+import { edgePx, fillRadius, type SplatParams } from '../splat/params';
 import type { EnhanceFrame, Enhancer } from '../viewer/Enhancer';
 import { type EngineProbe, chooseEngine, probeSummary } from './auto';
+import { FillPasses } from './fill';
 import { GlEngine, syncGpu } from './gl/engine';
 import type { FloatFormat, GlTensor } from './gl/tensor';
 import { decodeModel } from './onnx';
@@ -35,8 +44,11 @@ export interface EnhancerOptions {
   tile?: number;
   /** gl engine activation textures (default float32) */
   precision?: FloatFormat;
-  /** world-space bounding boxes of the people in the scene, for crop 'people' */
-  people?: () => { min: number[]; max: number[] }[];
+  /**
+   * world-space bounding boxes of the people in the scene (crop 'people'), and each one's density scale
+   * (spacing.ts densityScale, its splats' u_density; 1 when absent) for the hole fill's radius
+   */
+  people?: () => { min: number[]; max: number[]; density?: number }[];
   name?: string;
 }
 
@@ -49,6 +61,8 @@ interface ModelInfo {
   layout?: string;
   /** the reconstruction filter the composite applies (model/metadata.ts outputFilterOf) */
   filter?: unknown;
+  /** the hole fill each crop gets before the network (model/metadata.ts holeFillOf) */
+  fill?: unknown;
 }
 
 /** A pending or finished asynchronous (ort) result of one crop. */
@@ -80,7 +94,10 @@ export class NnEnhancer implements Enhancer {
   captureCrop = false;
   /** the crop captured with captureCrop: NCHW floats, row 0 = top of the crop */
   lastCrop: { c: number; h: number; w: number; rect: Rect; data: Float32Array } | null = null;
+  /** with a hole fill: the closing radius (px) of each view's crops in the last frame, 0 where none was filled */
+  readonly fillRadii: number[] = [];
   private passes: CropPasses;
+  private fillPasses: FillPasses | null;
   private timer: GpuTimer;
   private slots = new Map<string, AsyncSlot>();
 
@@ -94,11 +111,14 @@ export class NnEnhancer implements Enhancer {
     /** channels of the crop tensor the network takes: 3 (RGB) or 4 (RGB + splat code) */
     readonly inputChannels: InputChannels,
     filter: OutputFilter | null,
+    /** the model's hole fill (metadata `fill`), applied to every crop before either engine */
+    readonly fill: HoleFill | null,
   ) {
     this.size = size;
     this.crop = opts.crop ?? 'centre';
     this.name = `${opts.name ?? 'model'} (${engineKind})`;
     this.passes = new CropPasses(gl, filter);
+    this.fillPasses = fill ? new FillPasses(gl) : null;
     this.timer = new GpuTimer(gl);
   }
 
@@ -112,6 +132,7 @@ export class NnEnhancer implements Enhancer {
     const u8 = bytes instanceof Uint8Array ? bytes : new Uint8Array(bytes);
     const channels = inputChannelsOf(meta); // throws on a count the viewer cannot feed
     const filter = outputFilterOf(meta); // and on a filter it cannot apply
+    const fill = holeFillOf(meta); // and on a fill
     const model = decodeModel(u8);
     const input = model.graph.inputs.find((i) => !model.graph.initializers.has(i.name));
     const dims = input?.shape ?? [];
@@ -142,7 +163,7 @@ export class NnEnhancer implements Enhancer {
       const backend = engine === 'ort' ? 'auto' : engine === 'ort-webgpu' ? 'webgpu' : 'wasm';
       ort = await OrtEngine.create(u8, { backend, warmup: [tile, tile], inputChannels: channels });
     }
-    const enhancer = new NnEnhancer(gl, ort ? ort.kind : 'gl', glEngine, ort, size, opts, channels, filter);
+    const enhancer = new NnEnhancer(gl, ort ? ort.kind : 'gl', glEngine, ort, size, opts, channels, filter, fill);
     enhancer.engineProbe = probe;
     return enhancer;
   }
@@ -169,6 +190,7 @@ export class NnEnhancer implements Enhancer {
     const bg = frame.params.background;
     let shown = false;
     this.cropsLastFrame = 0;
+    const people = this.crop === 'people' || this.fill ? (this.opts.people?.() ?? []) : [];
     try {
       this.timer.collect(this.msPerEye);
       this.passes.copy(src, outFbo, full);
@@ -178,17 +200,18 @@ export class NnEnhancer implements Enhancer {
         cam.updateMatrixWorld();
         const rects = cropRects(this.crop, vp, this.size, {
           projection: cam.projectionMatrix.elements,
-          boxes: this.crop === 'people' ? this.peopleBoxes(cam, vp) : undefined,
+          boxes: this.crop === 'people' ? this.peopleBoxes(cam, vp, people) : undefined,
         });
         this.cropsLastFrame += rects.length;
+        const radius = this.fillRadiusOf(cam, vp, people, frame.params);
+        this.fillRadii[eye] = radius;
         const t = this.timer.begin(eye);
         rects.forEach((rect, k) => {
           if (this.ort) {
-            if (this.runAsync(`${eye}:${k}`, src, rect, vp, bg, outFbo)) shown = true;
+            if (this.runAsync(`${eye}:${k}`, src, rect, vp, bg, outFbo, radius)) shown = true;
             return;
           }
-          const input = this.glEngine.pool.acquire(this.inputChannels, rect.h, rect.w, this.glEngine.maxSize);
-          this.passes.cropInto(src, rect, vp, bg, input);
+          const input = this.cropTensor(src, rect, vp, bg, radius);
           this.keepCrop(input, rect);
           const out = this.glEngine.run(input);
           const code = this.codeOf(src, rect, vp);
@@ -221,6 +244,7 @@ export class NnEnhancer implements Enhancer {
     vp: Rect,
     bg: [number, number, number],
     outFbo: WebGLFramebuffer | null,
+    radius: number,
   ): boolean {
     const e = this.glEngine;
     let slot = this.slots.get(key);
@@ -233,8 +257,7 @@ export class NnEnhancer implements Enhancer {
       this.slots.set(key, slot);
     }
     if (!slot.busy) {
-      const input = e.pool.acquire(this.inputChannels, rect.h, rect.w, e.maxSize);
-      this.passes.cropInto(src, rect, vp, bg, input);
+      const input = this.cropTensor(src, rect, vp, bg, radius);
       const data = e.read(input); // the cost of leaving WebGL
       this.keepCrop(input, rect, data);
       e.pool.release(input);
@@ -273,6 +296,56 @@ export class NnEnhancer implements Enhancer {
     return true;
   }
 
+  /**
+   * The tensor the network is fed for the crop `rect` (release it to the pool): cropped, and with a hole
+   * fill (`radius` > 0) cropped with its splat code, whatever the graph takes, then filled.
+   */
+  private cropTensor(src: WebGLTexture, rect: Rect, vp: Rect, bg: [number, number, number], radius: number): GlTensor {
+    const pool = this.glEngine.pool,
+      max = this.glEngine.maxSize;
+    const input = pool.acquire(this.inputChannels, rect.h, rect.w, max);
+    if (!this.fillPasses || radius <= 0) {
+      this.passes.cropInto(src, rect, vp, bg, input);
+      return input;
+    }
+    const raw = pool.acquire(4, rect.h, rect.w, max);
+    this.passes.cropInto(src, rect, vp, bg, raw);
+    this.fillPasses.run(raw, radius, input);
+    pool.release(raw);
+    return input;
+  }
+
+  /**
+   * The hole fill's radius for a view (splat.fill.fill_radius): `close` x the splat's edge in pixels at the
+   * nearest person's distance (eye to the middle of their box, as center_of), drawn at their density scale;
+   * 0 without a fill or without people (no coverage: nothing to close).
+   */
+  private fillRadiusOf(
+    cam: EnhanceFrame['views'][number]['camera'],
+    vp: Rect,
+    people: { min: number[]; max: number[]; density?: number }[],
+    params: SplatParams,
+  ): number {
+    if (!this.fill) return 0;
+    const e = cam.matrixWorld.elements;
+    let dist = Infinity,
+      density = 1;
+    for (const b of people) {
+      const d = Math.hypot(
+        (b.min[0] + b.max[0]) / 2 - e[12],
+        (b.min[1] + b.max[1]) / 2 - e[13],
+        (b.min[2] + b.max[2]) / 2 - e[14],
+      );
+      if (d < dist) {
+        dist = d;
+        density = b.density ?? 1;
+      }
+    }
+    if (!(dist > 0 && dist < Infinity)) return 0;
+    const focal = (cam.projectionMatrix.elements[5] * vp.h) / 2;
+    return fillRadius(this.fill.close, edgePx(params, dist, density, focal));
+  }
+
   /** With a reconstruction filter: the splat code of this crop (a 1-channel tensor to release), else null. */
   private codeOf(src: WebGLTexture, rect: Rect, vp: Rect): GlTensor | null {
     if (!this.passes.filter) return null;
@@ -288,8 +361,11 @@ export class NnEnhancer implements Enhancer {
     this.lastCrop = { c: t.c, h: t.h, w: t.w, rect, data: data ? data.slice() : this.glEngine.read(t) };
   }
 
-  private peopleBoxes(cam: EnhanceFrame['views'][number]['camera'], vp: Rect): Rect[] {
-    const boxes = this.opts.people?.() ?? [];
+  private peopleBoxes(
+    cam: EnhanceFrame['views'][number]['camera'],
+    vp: Rect,
+    boxes: { min: number[]; max: number[] }[],
+  ): Rect[] {
     const vpM = cam.projectionMatrix.clone().multiply(cam.matrixWorldInverse).elements;
     const out: Rect[] = [];
     for (const b of boxes) {
@@ -308,6 +384,7 @@ export class NnEnhancer implements Enhancer {
 
   dispose(): void {
     this.passes.dispose();
+    this.fillPasses?.dispose();
     this.timer.dispose();
     this.glEngine.dispose();
     this.ort?.dispose();

@@ -8,6 +8,7 @@
  */
 import { Box3, Vector3 } from 'three';
 import type { ModelMetadata } from '../model/metadata';
+import { densityScale } from '../splat/spacing';
 import type { Viewer } from '../viewer/Viewer';
 import { type EngineChoice, type EnhancerOptions, NnEnhancer } from './enhancer';
 import type { FloatFormat } from './gl/tensor';
@@ -39,13 +40,18 @@ export function optionsFromUrl(search = globalThis.location?.search ?? ''): Enha
   return opts;
 }
 
-/** World-space boxes of the viewer's people (their local bounds through their world matrices). */
-function peopleBoxes(viewer: Viewer): { min: number[]; max: number[] }[] {
+/** World-space boxes of the viewer's people (their local bounds through their world matrices) and their density scales. */
+function peopleBoxes(viewer: Viewer): { min: number[]; max: number[]; density: number }[] {
   return viewer.people.map((p) => {
     p.object.updateWorldMatrix(true, false);
     const b = p.bounds();
     const box = new Box3(new Vector3(...b.min), new Vector3(...b.max)).applyMatrix4(p.object.matrixWorld);
-    return { min: box.min.toArray(), max: box.max.toArray() };
+    // the u_density their splats draw at (render/Materials.ts bindDensity)
+    return {
+      min: box.min.toArray(),
+      max: box.max.toArray(),
+      density: densityScale(viewer.materials.params, p.spacing),
+    };
   });
 }
 

@@ -258,9 +258,32 @@ uniform highp sampler2D u_src;
 layout(location = 0) out vec4 o;
 void main() { o = vec4(texelFetch(u_src, ivec2(gl_FragCoord.xy), 0).rgb, 1.0); }`;
 
-interface Prog {
+export interface Prog {
   prog: WebGLProgram;
   loc: Record<string, WebGLUniformLocation | null>;
+}
+
+/** A program of the full-screen VERTEX and `fs`, with the locations of its uniforms `names`; `what` names it in errors. */
+export function linkProgram(gl: WebGL2RenderingContext, fs: string, names: string[], what: string): Prog {
+  const sh = (type: number, src: string) => {
+    const s = gl.createShader(type)!;
+    gl.shaderSource(s, src);
+    gl.compileShader(s);
+    if (!gl.getShaderParameter(s, gl.COMPILE_STATUS)) throw new Error(`${what} shader: ${gl.getShaderInfoLog(s)}`);
+    return s;
+  };
+  const prog = gl.createProgram()!;
+  const v = sh(gl.VERTEX_SHADER, VERTEX),
+    f = sh(gl.FRAGMENT_SHADER, fs);
+  gl.attachShader(prog, v);
+  gl.attachShader(prog, f);
+  gl.linkProgram(prog);
+  gl.deleteShader(v);
+  gl.deleteShader(f);
+  if (!gl.getProgramParameter(prog, gl.LINK_STATUS)) throw new Error(`${what} program: ${gl.getProgramInfoLog(prog)}`);
+  const loc: Prog['loc'] = {};
+  for (const n of names) loc[n] = gl.getUniformLocation(prog, n);
+  return { prog, loc };
 }
 
 /** Crop, composite and copy passes on raw WebGL2 (the caller restores the renderer's state). */
@@ -286,27 +309,7 @@ export class CropPasses {
   }
 
   private link(fs: string, names: string[]): Prog {
-    const gl = this.gl;
-    const sh = (type: number, src: string) => {
-      const s = gl.createShader(type)!;
-      gl.shaderSource(s, src);
-      gl.compileShader(s);
-      if (!gl.getShaderParameter(s, gl.COMPILE_STATUS)) throw new Error(`enhancer shader: ${gl.getShaderInfoLog(s)}`);
-      return s;
-    };
-    const prog = gl.createProgram()!;
-    const v = sh(gl.VERTEX_SHADER, VERTEX),
-      f = sh(gl.FRAGMENT_SHADER, fs);
-    gl.attachShader(prog, v);
-    gl.attachShader(prog, f);
-    gl.linkProgram(prog);
-    gl.deleteShader(v);
-    gl.deleteShader(f);
-    if (!gl.getProgramParameter(prog, gl.LINK_STATUS))
-      throw new Error(`enhancer program: ${gl.getProgramInfoLog(prog)}`);
-    const loc: Prog['loc'] = {};
-    for (const n of names) loc[n] = gl.getUniformLocation(prog, n);
-    return { prog, loc };
+    return linkProgram(this.gl, fs, names, 'enhancer');
   }
 
   private begin(fbo: WebGLFramebuffer | null, vp: Rect, p: Prog): void {

@@ -145,3 +145,16 @@ export function splatSize(p: SplatParams, dist: number): number {
   }
   return size * p.scale;
 }
+
+/**
+ * The splat's edge in pixels for a person `dist` m from the eye, drawn at the splat pass's
+ * `density` scale (spacing.ts densityScale), with a focal length of `focalPx` (splat.fill.edge_px).
+ */
+export function edgePx(p: SplatParams, dist: number, density: number, focalPx: number): number {
+  return (focalPx * splatSize(p, dist) * density) / dist;
+}
+
+/** The hole fill's closing half-width in pixels: `close` x the splat edge, rounded half up, at least 1 (splat.fill.fill_radius). */
+export function fillRadius(close: number, edge: number): number {
+  return Math.max(1, Math.floor(close * edge + 0.5));
+}

@@ -261,3 +261,32 @@ export function foreground(p: Pixels, bg: [number, number, number] = [255, 255, 
   }
   return { count, box: count ? { minX, minY, maxX, maxY } : null };
 }
+
+/** A crop tensor the network was fed (the enhancer's test hook `lastCrop`), as plain numbers. */
+export interface Crop {
+  c: number;
+  h: number;
+  w: number;
+  rect: { x: number; y: number; w: number; h: number };
+  data: number[];
+}
+
+/** The next crop tensor the network is fed. */
+export async function nextCrop(v: ViewerHandle, timeout = 20_000): Promise<Crop> {
+  await v.page.evaluate(() => {
+    const e = window.pointlift.viewer.getEnhancer() as unknown as { captureCrop: boolean; lastCrop: unknown };
+    e.lastCrop = null;
+    e.captureCrop = true;
+  });
+  await v.pixels(); // a frame; an ort engine busy with an earlier run takes the crop a frame later
+  await v.page.waitForFunction(
+    () => (window.pointlift.viewer.getEnhancer() as unknown as { lastCrop: unknown }).lastCrop !== null,
+    null,
+    { timeout },
+  );
+  return v.page.evaluate(() => {
+    const c = (window.pointlift.viewer.getEnhancer() as unknown as { lastCrop: Crop & { data: Float32Array } })
+      .lastCrop;
+    return { ...c, data: Array.from(c.data) };
+  });
+}

@@ -5,7 +5,9 @@
  * same run. Prints one JSON object on the last line of stdout.
  *
  *   node tests/e2e/nn-bench.mjs '{"models": {"fast": "/abs/fast.onnx"}, "engines": ["gl", "ort-wasm"],
- *                                "size": 720, "repeats": 3, "timeoutMs": 120000}'
+ *                                "size": 720, "repeats": 3, "timeoutMs": 120000, "fill": [1, 3, 6]}'
+ * With "fill" (radii): also rows for the crop pass and the hole fill (src/nn/fill.ts) at each radius on a
+ * size² crop, engine "gl passes" (nn-page.ts passesCase).
  */
 import { mkdtempSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
@@ -105,6 +107,16 @@ try {
       }
       log(`${name} ${engine}: ${JSON.stringify(results.at(-1)).slice(0, 200)}`);
     }
+  }
+  if (cfg.fill?.length) {
+    const size = cfg.size ?? 720;
+    const ms = await page.evaluate(
+      ([n, r, k]) => window.nnTest.passesCase(n, r, k),
+      [size, cfg.fill, cfg.repeats ?? 5],
+    );
+    for (const [pass, m] of Object.entries(ms))
+      results.push({ model: `${pass} pass`, engine: 'gl passes', size, ms: m });
+    log(`passes: ${JSON.stringify(ms)}`);
   }
   console.log(JSON.stringify({ info, results }));
   log('done');

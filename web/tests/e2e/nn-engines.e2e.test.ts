@@ -6,7 +6,7 @@
 import type { Page } from 'playwright-core';
 import type { ViteDevServer } from 'vite';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
-import { type Index, browser, devServer, fixtureUrl, fixtures } from './nn-helpers';
+import { type Index, devServer, fixtureUrl, fixtures, nnPage } from './nn-helpers';
 
 const TOL = { gl: 2e-3, 'gl-ubo': 2e-3, 'ort-wasm': 1e-4 } as const;
 
@@ -19,12 +19,7 @@ let close: () => Promise<void>;
 beforeAll(async () => {
   index = fixtures();
   ({ server, base } = await devServer());
-  const b = await browser();
-  close = b.close;
-  page = await b.ctx.newPage();
-  page.on('pageerror', (e) => console.error('page error:', e.message));
-  await page.goto(`${base}/tests/e2e/nn-page.html`);
-  await page.waitForFunction(() => (window as unknown as { nnTest?: { ready: boolean } }).nnTest?.ready);
+  ({ page, close } = await nnPage(base));
 });
 
 afterAll(async () => {

@@ -7,7 +7,7 @@ import { mkdtempSync, readFileSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { dirname, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
-import { type BrowserContext, chromium } from 'playwright-core';
+import { type BrowserContext, type Page, chromium } from 'playwright-core';
 import { type ViteDevServer, createServer } from 'vite';
 import { isolateEverything } from '../../isolation.mjs';
 
@@ -87,4 +87,14 @@ export async function browser(extraArgs: string[] = []): Promise<{ ctx: BrowserC
       rmSync(dir, { recursive: true, force: true });
     },
   };
+}
+
+/** tests/e2e/nn-page.html of the dev server at `base` in a fresh Chromium, once its test API is ready. */
+export async function nnPage(base: string): Promise<{ page: Page; close: () => Promise<void> }> {
+  const b = await browser();
+  const page = await b.ctx.newPage();
+  page.on('pageerror', (e) => console.error('page error:', e.message));
+  await page.goto(`${base}/tests/e2e/nn-page.html`);
+  await page.waitForFunction(() => (window as unknown as { nnTest?: { ready: boolean } }).nnTest?.ready);
+  return { page, close: b.close };
 }

@@ -4,7 +4,8 @@
  * reference output computed by Python onnxruntime (for a model with a reconstruction filter, the
  * viewer's composite of the engine's output, read back: the reference is then nn.arch.apply_filter
  * of onnxruntime's). Used by nn-engines.e2e.test.ts
- * and bench/web_nn.py through `window.nnTest`.
+ * and bench/web_nn.py through `window.nnTest`; `fillCase` runs the hole fill's passes (src/nn/fill.ts) on an
+ * input and compares with Python splat.fill.fill_holes (fill.e2e.test.ts).
  */
 import {
   type OutputFilter,
@@ -13,8 +14,9 @@ import {
   outputFilterOf,
   readMetadata,
 } from '../../src/model/metadata';
-import { GlEngine } from '../../src/nn/gl/engine';
-import type { GlTensor } from '../../src/nn/gl/tensor';
+import { FillPasses } from '../../src/nn/fill';
+import { GlEngine, resetUnpack } from '../../src/nn/gl/engine';
+import { type GlTensor, TexturePool, packNCHW, unpackNCHW } from '../../src/nn/gl/tensor';
 import { decodeModel } from '../../src/nn/onnx';
 import { OrtEngine } from '../../src/nn/ort/engine';
 import { CropPasses } from '../../src/nn/pipeline';
@@ -185,9 +187,124 @@ async function runCase(
   return res;
 }
 
+/**
+ * The hole fill of the input at `inputUrl` (NCHW float32 1×4×h×w: RGB and the splat code) at each radius, into
+ * a `channels`-channel tensor, read back and compared with the reference at `refUrls[i]` (fill_holes, 4 channels;
+ * an RGB output against its first three, its 4th lane must stay 0).
+ */
+async function fillCase(
+  inputUrl: string,
+  refUrls: string[],
+  radii: number[],
+  h: number,
+  w: number,
+  channels: 3 | 4 = 4,
+): Promise<Record<string, unknown>[]> {
+  const gl = context();
+  const fill = new FillPasses(gl); // enables float render targets
+  const pool = new TexturePool(gl, 'float32');
+  const max = gl.getParameter(gl.MAX_TEXTURE_SIZE) as number;
+  const x = f32(await fetchBytes(inputUrl));
+  const src = pool.acquire(4, h, w, max);
+  resetUnpack(gl);
+  gl.bindTexture(gl.TEXTURE_2D, src.tex);
+  gl.texSubImage2D(gl.TEXTURE_2D, 0, 0, 0, src.texW, src.texH, gl.RGBA, gl.FLOAT, packNCHW(x, 4, h, w, src));
+  const dst = pool.acquire(channels, h, w, max);
+  const out: Record<string, unknown>[] = [];
+  try {
+    for (let i = 0; i < radii.length; i++) {
+      fill.run(src, radii[i], dst);
+      const texels = new Float32Array(dst.texW * dst.texH * 4);
+      gl.bindFramebuffer(gl.FRAMEBUFFER, dst.fbo);
+      gl.readPixels(0, 0, dst.texW, dst.texH, gl.RGBA, gl.FLOAT, texels);
+      const y = unpackNCHW(texels, 4, h, w, dst); // all four lanes: an RGB tensor's 4th must be 0
+      const ref = refUrls[i] ? f32(await fetchBytes(refUrls[i])) : null;
+      let maxDiff = 0,
+        sum = 0,
+        filled = 0,
+        lane3 = 0;
+      const n = h * w;
+      for (let p = 0; p < n; p++) {
+        let moved = false;
+        for (let ch = 0; ch < 4; ch++) {
+          const k = ch * n + p;
+          if (ch === 3 && channels === 3) {
+            lane3 = Math.max(lane3, Math.abs(y[k]));
+            continue;
+          }
+          if (y[k] !== x[k]) moved = true;
+          if (!ref) continue;
+          const d = Math.abs(y[k] - ref[k]);
+          if (!(d <= maxDiff)) maxDiff = Number.isNaN(d) ? Infinity : d;
+          sum += d;
+        }
+        if (moved) filled++;
+      }
+      const res: Record<string, unknown> = { r: radii[i], maxDiff, meanDiff: sum / (n * 4), filled, lane3 };
+      out.push(res);
+    }
+  } finally {
+    fill.dispose();
+    pool.dispose();
+  }
+  return out;
+}
+
+/**
+ * Benchmark (nn-bench.mjs): ms of the crop pass and of the hole fill at each radius on a `size`² crop, in this one
+ * page; each run finished by a 1-texel read-back, the median of `repeats` after one untimed run. The source is an
+ * RGBA8 splat image: an ellipse of splats with 4-px holes on a grid (the grow loops stop at the first covered tap).
+ */
+async function passesCase(size: number, radii: number[], repeats = 5): Promise<Record<string, number>> {
+  const gl = context();
+  const fill = new FillPasses(gl);
+  const passes = new CropPasses(gl);
+  const pool = new TexturePool(gl, 'float32');
+  const max = gl.getParameter(gl.MAX_TEXTURE_SIZE) as number;
+  const bytes = new Uint8Array(size * size * 4);
+  for (let y = 0; y < size; y++)
+    for (let x = 0; x < size; x++) {
+      const u = (2 * x) / size - 1,
+        v = (2 * y) / size - 1;
+      const on = u * u * 4 + v * v < 0.9 && ((x >> 2) * 7 + (y >> 2) * 13) % 5 !== 0;
+      bytes.set(on ? [(x * 3) & 255, (y * 5) & 255, 128, 200] : [255, 255, 255, 0], 4 * (y * size + x));
+    }
+  const src = gl.createTexture()!;
+  gl.bindTexture(gl.TEXTURE_2D, src);
+  gl.texStorage2D(gl.TEXTURE_2D, 1, gl.RGBA8, size, size);
+  resetUnpack(gl);
+  gl.texSubImage2D(gl.TEXTURE_2D, 0, 0, 0, size, size, gl.RGBA, gl.UNSIGNED_BYTE, bytes);
+  const raw = pool.acquire(4, size, size, max),
+    dst = pool.acquire(3, size, size, max);
+  const rect = { x: 0, y: 0, w: size, h: size };
+  const px = new Float32Array(4);
+  const time = (run: () => void, fbo: WebGLFramebuffer) => {
+    const times: number[] = [];
+    for (let k = 0; k <= repeats; k++) {
+      const t = performance.now();
+      run();
+      gl.bindFramebuffer(gl.FRAMEBUFFER, fbo);
+      gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.FLOAT, px); // waits for the GPU
+      if (k > 0) times.push(performance.now() - t); // the first: shaders and this size's textures
+    }
+    return times.sort((a, b) => a - b)[times.length >> 1];
+  };
+  const res: Record<string, number> = {};
+  try {
+    res.crop = time(() => passes.cropInto(src, rect, rect, [1, 1, 1], raw), raw.fbo);
+    for (const r of radii) res[`fill r=${r}`] = time(() => fill.run(raw, r, dst), dst.fbo);
+  } finally {
+    fill.dispose();
+    passes.dispose();
+    pool.dispose();
+    gl.deleteTexture(src);
+  }
+  return res;
+}
+
 declare global {
   interface Window {
     nnTest: unknown;
   }
 }
-window.nnTest = { runCase, ready: true };
+window.nnTest = { runCase, fillCase, passesCase, ready: true };

@@ -17,6 +17,7 @@ import {
   decodePixels,
   enhancedPixels,
   foreground,
+  nextCrop,
   openViewer,
   startServer,
   writeTmp,
@@ -200,34 +201,6 @@ describe('enhancement in an emulated VR session', () => {
     expect(v.errors).toEqual([]);
   });
 });
-
-interface Crop {
-  c: number;
-  h: number;
-  w: number;
-  rect: { x: number; y: number; w: number; h: number };
-  data: number[];
-}
-
-/** The next crop tensor the network is fed (the enhancer's test hook), as plain numbers. */
-async function nextCrop(v: ViewerHandle): Promise<Crop> {
-  await v.page.evaluate(() => {
-    const e = window.pointlift.viewer.getEnhancer() as unknown as { captureCrop: boolean; lastCrop: unknown };
-    e.lastCrop = null;
-    e.captureCrop = true;
-  });
-  await v.pixels(); // a frame; an ort engine busy with an earlier run takes the crop a frame later
-  await v.page.waitForFunction(
-    () => (window.pointlift.viewer.getEnhancer() as unknown as { lastCrop: unknown }).lastCrop !== null,
-    null,
-    { timeout: 20_000 },
-  );
-  return v.page.evaluate(() => {
-    const c = (window.pointlift.viewer.getEnhancer() as unknown as { lastCrop: Crop & { data: Float32Array } })
-      .lastCrop;
-    return { ...c, data: Array.from(c.data) };
-  });
-}
 
 // 4 channels in: RGB + the splat code (shaders/splat.frag: 1 at a point down to CODE_EDGE = 0.6 at the
 // splat's edge, 0 where no splat is); 4 out, of which the viewer shows the first three

@@ -5,6 +5,7 @@ import {
   LAYOUTS,
   OnnxError,
   dataChannelsOf,
+  holeFillOf,
   inputChannelsOf,
   outputFilterOf,
   readMetadata,
@@ -105,5 +106,34 @@ describe('model metadata', () => {
     ]) {
       expect(() => outputFilterOf({ filter: bad }), JSON.stringify(bad)).toThrow(/pointlift\.filter .*positive sigma/);
     }
+  });
+
+  it('reads the hole fill (JSON), none when absent, and refuses one it cannot apply', () => {
+    const meta = readMetadata(withMetadata({ 'pointlift.fill': JSON.stringify({ close: 0.15 }) }));
+    expect(meta.fill).toEqual({ close: 0.15 });
+    expect(holeFillOf(meta)).toEqual({ close: 0.15 });
+    expect(dataChannelsOf(meta)).toBe(4); // an RGB graph, but the fill reads the splat code (model_meta.data_channels)
+    expect(dataChannelsOf({ ...meta, input_channels: 4 })).toBe(4);
+    expect(holeFillOf(readMetadata(withMetadata({})))).toBeNull();
+    expect(holeFillOf({ fill: null })).toBeNull();
+    for (const bad of [
+      { close: 0 },
+      { close: -0.1 },
+      { close: '0.15' },
+      { close: 1e3 }, // model_meta._good_fill's bound
+      { close: 0.15, radius: 3 },
+      {},
+      [0.15],
+      0.15,
+      true,
+    ]) {
+      expect(() => holeFillOf({ fill: bad }), JSON.stringify(bad)).toThrow(OnnxError);
+      expect(() => holeFillOf({ fill: bad }), JSON.stringify(bad)).toThrow(
+        /^model metadata pointlift\.fill is .*positive close/,
+      );
+    }
+    // NaN and Infinity are not JSON: readMetadata refuses them before holeFillOf sees them
+    expect(() => readMetadata(withMetadata({ 'pointlift.fill': '{"close": NaN}' }))).toThrow(/not valid JSON/);
+    expect(() => holeFillOf({ fill: { close: Number.POSITIVE_INFINITY } })).toThrow(/positive close/);
   });
 });

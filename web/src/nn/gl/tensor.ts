@@ -86,22 +86,31 @@ export class TexturePool {
   }
 
   private create(w: number, h: number, format: number): { tex: WebGLTexture; fbo: WebGLFramebuffer } {
-    const gl = this.gl;
-    const tex = gl.createTexture()!;
-    gl.bindTexture(gl.TEXTURE_2D, tex);
-    gl.texStorage2D(gl.TEXTURE_2D, 1, format, w, h);
-    setNearest(gl);
-    const fbo = gl.createFramebuffer()!;
-    gl.bindFramebuffer(gl.FRAMEBUFFER, fbo);
-    gl.framebufferTexture2D(gl.FRAMEBUFFER, gl.COLOR_ATTACHMENT0, gl.TEXTURE_2D, tex, 0);
-    const status = gl.checkFramebufferStatus(gl.FRAMEBUFFER);
-    if (status !== gl.FRAMEBUFFER_COMPLETE) {
-      throw new Error(`cannot render to a ${w}×${h} float texture (framebuffer status 0x${status.toString(16)})`);
-    }
-    const item = { tex, fbo };
+    const item = renderTarget(this.gl, w, h, format);
     this.all.push(item);
     return item;
   }
+}
+
+/** A w×h texture of `format` (nearest, clamped) with a framebuffer that renders into it. */
+export function renderTarget(
+  gl: WebGL2RenderingContext,
+  w: number,
+  h: number,
+  format: number,
+): { tex: WebGLTexture; fbo: WebGLFramebuffer } {
+  const tex = gl.createTexture()!;
+  gl.bindTexture(gl.TEXTURE_2D, tex);
+  gl.texStorage2D(gl.TEXTURE_2D, 1, format, w, h);
+  setNearest(gl);
+  const fbo = gl.createFramebuffer()!;
+  gl.bindFramebuffer(gl.FRAMEBUFFER, fbo);
+  gl.framebufferTexture2D(gl.FRAMEBUFFER, gl.COLOR_ATTACHMENT0, gl.TEXTURE_2D, tex, 0);
+  const status = gl.checkFramebufferStatus(gl.FRAMEBUFFER);
+  if (status !== gl.FRAMEBUFFER_COMPLETE) {
+    throw new Error(`cannot render to a ${w}×${h} texture (framebuffer status 0x${status.toString(16)})`);
+  }
+  return { tex, fbo };
 }
 
 export function setNearest(gl: WebGL2RenderingContext): void {
