@@ -10,9 +10,8 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
 
-from web_nn import TILE, WEB, _models
+from web_nn import TILE, _models, nn_bench
 
 RADII = [1, 3, 6]
 
@@ -22,16 +21,7 @@ def run() -> dict:
     model = _models()["fast + filter"]
     cfg = {"models": {"fast + filter": model}, "engines": ["gl"], "size": TILE, "repeats": 2 if quick else 5}
     cfg |= {"timeoutMs": 180_000, "profile": False, "fill": RADII}
-    proc = subprocess.run(
-        ["node", str(WEB / "tests/e2e/nn-bench.mjs"), json.dumps(cfg)],
-        cwd=WEB,
-        capture_output=True,
-        text=True,
-        timeout=3600,
-    )
-    if proc.returncode != 0:
-        raise RuntimeError(f"nn-bench.mjs failed ({proc.returncode}): {proc.stderr[-2000:]}")
-    report = json.loads(proc.stdout.strip().splitlines()[-1])
+    report = nn_bench(cfg)
     ms = {r["model"]: r.get("ms") for r in report["results"]}
     net, crop = ms.get("fast + filter"), ms.get("crop pass")
     rows = []

@@ -55,6 +55,20 @@ def _models() -> dict[str, str]:
     return paths
 
 
+def nn_bench(cfg: dict) -> dict:
+    """web/tests/e2e/nn-bench.mjs run on ``cfg``: its report ({"info": ..., "results": [...]})."""
+    proc = subprocess.run(
+        ["node", str(WEB / "tests/e2e/nn-bench.mjs"), json.dumps(cfg)],
+        cwd=WEB,
+        capture_output=True,
+        text=True,
+        timeout=3600,
+    )
+    if proc.returncode != 0:
+        raise RuntimeError(f"nn-bench.mjs failed ({proc.returncode}): {proc.stderr[-2000:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
 def run() -> dict:
     quick = os.environ.get("POINTLIFT_BENCH_QUICK") == "1"
     engines = ["gl", "ort-wasm", "ort-webgpu"] if quick else ["gl", "gl-ubo", "gl16", "ort-wasm", "ort-webgpu"]
@@ -66,16 +80,7 @@ def run() -> dict:
         "timeoutMs": 90_000 if quick else 180_000,
         "profile": False,
     }
-    proc = subprocess.run(
-        ["node", str(WEB / "tests/e2e/nn-bench.mjs"), json.dumps(cfg)],
-        cwd=WEB,
-        capture_output=True,
-        text=True,
-        timeout=3600,
-    )
-    if proc.returncode != 0:
-        raise RuntimeError(f"nn-bench.mjs failed ({proc.returncode}): {proc.stderr[-2000:]}")
-    report = json.loads(proc.stdout.strip().splitlines()[-1])
+    report = nn_bench(cfg)
     info, results = report["info"], report["results"]
 
     by = {(r["model"], r["engine"]): r for r in results}

@@ -64,7 +64,13 @@ RECOLOUR=${RECOLOUR:-0.5}
 # chose step 300) brought walk flicker 0.961/0.950 -> 0.884/0.768, orbit 0.869/0.872 -> 0.829/0.756 and stereo
 # 0.882/0.899/0.921/0.958 -> 0.869/0.822/0.803/0.788 of the input's, for ST-LPIPS at 10k-100k +0.02. Its
 # coverage was first the colour's distance from white, which left the walking person's white suit unfiltered
-# (walk 0.904/0.810); on the training people the two coverages differ on 0.12 % of the covered pixels
+# (walk 0.904/0.810); on the training people the two coverages differ on 0.12 % of the covered pixels.
+# '{"hidden":58,"smooth":1.0,"fill":0.2}' (the shipped model's design) adds the hole fill before the net (splat.fill,
+# model metadata "fill"; the viewer runs it in GL before either engine): the gaps a closing of the coverage by 0.2 x the
+# splat's edge finds, given pull-push colours. 600 steps of it from the previous default brought ST-LPIPS at 10k-300k
+# 0.861/0.793/0.630/0.440 -> 0.861/0.774/0.618/0.427 of the input's, 1-SSIM 0.970/0.957/0.895/0.854 ->
+# 0.954/0.941/0.874/0.812, orbit flicker 0.892/0.884 -> 0.882/0.862, walk 0.934/0.871 -> 0.923/0.861; stereo at 6 m
+# 0.857 -> 0.894 (1-3 m lower)
 ARCH_KWARGS=${ARCH_KWARGS:-}
 # the splat pass's parameters over the SplatParams defaults (a JSON file or a model), empty for the
 # defaults; the model's metadata carries them to the viewer
@@ -201,7 +207,16 @@ info = json.loads((run / "run.json").read_text())
 # a run stopped early (Ctrl-C saves it) says so: steps done of those planned
 steps_done = f"{info['step']} steps" if info["step"] == info["steps"] else f"{info['step']} of {info['steps']} planned steps"
 from pointlift.model_meta import read_metadata
-layout = read_metadata(out / "model.onnx")["layout"]
+shipped = read_metadata(out / "model.onnx")
+layout = shipped["layout"]
+fill = ""
+if shipped.get("fill"):  # the hole fill the viewer runs before the network (splat.fill)
+    fill = (
+        f"Before the network, each input's gaps are filled (`pointlift.fill`: a closing of the coverage by "
+        f"{shipped['fill']['close']} × the splat's edge in pixels finds them, pull-push gives them the colours "
+        "around them; src/pointlift/splat/fill.py, in the viewer web/src/nn/fill.ts), in training as in the viewer; "
+        "the figures below score the raw input as drawn, before the fill.\n\n"
+    )
 man = Manifest.load(e["DATA"] + ".trainval")
 ev = json.loads((run / "eval.json").read_text())
 
@@ -293,7 +308,7 @@ trained by `pointlift train` on splat/target pairs rendered by `pointlift genera
 under the conditions the viewer meets: any density from 10 k to 300 k points, estimated or true normals,
 depth-sensor noise, lighting on or off, and pairs of nearby frames for a temporal loss.
 
-## Acceptance on held-out people ({', '.join(ev['subjects'])}; onnxruntime)
+{fill}## Acceptance on held-out people ({', '.join(ev['subjects'])}; onnxruntime)
 
 {acceptance}
 

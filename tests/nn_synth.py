@@ -12,9 +12,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from PIL import Image
+from PIL import Image, PngImagePlugin
 
-from pointlift.data.manifest import Manifest, SubjectRecord, ViewRecord
+from pointlift.data.manifest import DENSITY_KEY, Manifest, SubjectRecord, ViewRecord
 from pointlift.splat.params import SplatParams
 
 DEPTHS = (1.0, 2.0, 3.0, 6.0)
@@ -51,8 +51,11 @@ def _dots(rng, target, mask, depth, cover=0.25):
     return out
 
 
-def _png(path, arr):
-    Image.fromarray(np.clip(arr * 255 + 0.5, 0, 255).astype(np.uint8)).save(path)
+def _png(path, arr, text: dict[str, str] | None = None):
+    info = PngImagePlugin.PngInfo()
+    for key, value in (text or {}).items():
+        info.add_text(key, value)
+    Image.fromarray(np.clip(arr * 255 + 0.5, 0, 255).astype(np.uint8)).save(path, pnginfo=info)
 
 
 def make_dataset(
@@ -70,10 +73,12 @@ def make_dataset(
     under a grey colour cast instead of dots (a trivially learnable task). ``pairs``: every
     view is a two-frame track (like ``generate --pair-step``): frame 1 (id ``..._b``) is frame 0
     with input, target and mask all shifted 2 px to the right (a small, consistent motion).
-    ``code``: inputs keep an alpha channel, a splat code (0 off the dots), as generated inputs do.
+    ``code``: inputs keep an alpha channel, a splat code (0 off the dots), and say their density scale
+    (1), as generated inputs do.
     ``levels``: every camera at these input point counts (like ``generate --points-levels``; ids end
     ``_p<points>``), more points covering more of the target."""
     folder = Path(folder)
+    density = {DENSITY_KEY: "1"}
     for sub in ("input", "target", "mask"):
         (folder / sub).mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(seed)
@@ -98,7 +103,7 @@ def make_dataset(
                     for frame, (suffix, shift) in enumerate(frames):
                         vid = base + suffix
                         _png(folder / "target" / f"{vid}.png", np.roll(target, shift, axis=1))
-                        _png(folder / "input" / f"{vid}.png", np.roll(inp, shift, axis=1))
+                        _png(folder / "input" / f"{vid}.png", np.roll(inp, shift, axis=1), density if code else None)
                         m = (np.roll(mask, shift, axis=1) * 255).astype(np.uint8)
                         Image.fromarray(m).save(folder / "mask" / f"{vid}.png")
                         man.views.append(
