@@ -43,7 +43,7 @@ import numpy as np
 import torch
 
 from _variants import QUICK, REPO, _path, pl, script_default, splat_tag
-from pointlift.splat.fill import closing, grow, pull_push
+from pointlift.splat.fill import closing, edge_px, grow, pull_push
 
 MODEL = Path(os.environ.get("POINTLIFT_SPILL_MODEL", REPO / "models/default/model.onnx"))
 LEVELS = (10000, 30000)
@@ -72,8 +72,7 @@ def splat_px(manifest, view) -> float:
     from pointlift.splat.params import SplatParams
 
     params = SplatParams.from_dict(manifest.splat)
-    focal = view.intrinsics[0][0]
-    return focal * float(params.size(view.depth)) * math.sqrt(1e5 / view.points) / view.depth
+    return edge_px(params, view.depth, math.sqrt(1e5 / view.points), view.intrinsics[0][0])
 
 
 Scores = dict[tuple[int, str], list[tuple[float, float]]]

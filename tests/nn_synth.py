@@ -12,8 +12,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from PIL import Image, PngImagePlugin
+from PIL import Image
 
+from pointlift.data.generate import png_bytes
 from pointlift.data.manifest import DENSITY_KEY, Manifest, SubjectRecord, ViewRecord
 from pointlift.splat.params import SplatParams
 
@@ -52,10 +53,7 @@ def _dots(rng, target, mask, depth, cover=0.25):
 
 
 def _png(path, arr, text: dict[str, str] | None = None):
-    info = PngImagePlugin.PngInfo()
-    for key, value in (text or {}).items():
-        info.add_text(key, value)
-    Image.fromarray(np.clip(arr * 255 + 0.5, 0, 255).astype(np.uint8)).save(path, pnginfo=info)
+    Path(path).write_bytes(png_bytes(np.clip(arr * 255 + 0.5, 0, 255).astype(np.uint8), text))
 
 
 def make_dataset(

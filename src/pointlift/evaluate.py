@@ -251,7 +251,7 @@ def evaluate(
             for i in u:  # every frame once, in order: each consecutive pair scored from what is at hand
                 sample = pairs[i]
                 x_in = crop_to_stride(sample["input"], s)[None]  # what the model takes (RGB or RGB + code)
-                x = rgb_of(crop_to_stride(sample.get("raw", sample["input"]), s)[None])  # the raw input: the baseline
+                x = rgb_of(crop_to_stride(sample["raw"], s)[None])  # the raw input: the baseline
                 y = crop_to_stride(sample["target"], s)[None]
                 m = crop_to_stride(sample["mask"], s)
                 out_img = rgb_of(run_onnx(sess, x_in, meta))

@@ -36,9 +36,7 @@ def score_views(
     vals = []
     for i in idx:
         sample = pairs[i]
-        x = crop_to_stride(sample["input"] if what == "model" else sample.get("raw", sample["input"]), s)[None].to(
-            device
-        )
+        x = crop_to_stride(sample["input" if what == "model" else "raw"], s)[None].to(device)
         y = crop_to_stride(sample["target"], s)[None].to(device)
         out = rgb_of(model(x) if what == "model" else x)
         vals.append(float(fn(out.float(), y).mean()))

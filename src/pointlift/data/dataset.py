@@ -90,7 +90,7 @@ class PairDataset(torch.utils.data.Dataset):
     views and frame 0 of each track (the others stay reachable as partners); ``channels``: of
     the input (3: RGB, 4: RGB + splat code, see ``load_input``); ``fill``: the model's hole fill
     (model metadata ``fill``'s close, 0: none), applied to each input as the viewer applies it
-    (``splat.fill``; the input as drawn is then the sample's ``raw``)."""
+    (``splat.fill``; the input as drawn is always the sample's ``raw``)."""
 
     def __init__(
         self,
@@ -132,7 +132,8 @@ class PairDataset(torch.utils.data.Dataset):
         """One view's tensors (see ``__getitem__``)."""
         x = load_input(self.folder / v.input, self.channels)
         sample = {
-            "input": x,
+            "input": x,  # what the model takes: the splat image, filled where the model has a fill
+            "raw": x,  # the splat image as drawn (the baseline)
             "target": load_rgb(self.folder / v.target),
             "mask": load_mask(self.folder / v.mask),
             "depth": float(v.depth),
@@ -140,7 +141,7 @@ class PairDataset(torch.utils.data.Dataset):
         }
         if self.fill > 0:
             edge = edge_px(self.params, v.depth, read_density(self.folder / v.input), v.intrinsics[0][0])
-            sample["raw"], sample["input"] = x, fill_holes(x[None], fill_radius(self.fill, edge))[0]
+            sample["input"] = fill_holes(x[None], fill_radius(self.fill, edge))[0]
         return sample
 
     def __len__(self) -> int:
