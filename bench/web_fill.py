@@ -2,8 +2,9 @@
 radii 1, 3 and 6 px against the crop pass and the shipped design's network (fast + filter, gl engine),
 all in one headless Chromium run (web/tests/e2e/nn-bench.mjs, median of the repeats).
 
-A model with ``pointlift.fill`` runs the fill on every crop: four 1-D max passes (the closing), eight
-halvings and eight push passes (pull-push), one pass that writes the network's input.
+A model with ``pointlift.fill`` runs the fill on every crop: three 1-D max passes (the closing), eight
+halvings and eight push passes (pull-push), and one pass that writes the network's input, the closing's
+fourth max inside it (read only at uncovered pixels).
 """
 
 from __future__ import annotations

@@ -3,11 +3,11 @@
  * in GL passes, on each crop tensor before either engine takes it.
  *
  * covered = splat code > 0; gap = closing(covered, r) & !covered, closing = !grow(!grow(covered)),
- * each grow a (2r+1)² max as a horizontal then a vertical pass, off-crop pixels contributing nothing
- * (max_pool2d's padding). Gap pixels get pull-push colours: LEVELS halvings of (rgb·w, w) by
- * avg_pool2d(2, ceil_mode) (the mean over the in-crop texels of a block, as torch divides), then from
- * the coarsest level down c / w where w > 0, else F.interpolate's bilinear (align_corners false) of
- * the level below. Every read is a texelFetch: 32-bit float textures need not filter linearly.
+ * each grow a (2r+1)² max as a horizontal then a vertical pass (the last vertical one inside the
+ * apply pass), off-crop pixels contributing nothing (max_pool2d's padding). Gap pixels get pull-push
+ * colours: LEVELS halvings of (rgb·w, w) by avg_pool2d(2, ceil_mode) (the mean over the in-crop
+ * texels of a block, as torch divides), then from the coarsest level down c / w where w > 0, else
+ * F.interpolate's bilinear (align_corners false) of the level below. Every read is a texelFetch: 32-bit float textures need not filter linearly.
  * Texel row 0 is image row 0 (tensor.ts), so the blocks line up with torch's.
  */
 import { type GlTensor, renderTarget } from './gl/tensor';
@@ -105,19 +105,30 @@ void main() {
   o = vec4(t.a > 0.0 ? t.rgb / max(t.a, 1e-8) : up(p), 1.0);
 }`;
 
-/** The output: gap pixels (uncovered, so level 0's colour is level 1's upsampled) filled, the rest and the code as cropped. */
+/**
+ * The output: gap pixels (uncovered, so level 0's colour is level 1's upsampled) filled, the rest and
+ * the code as cropped. The closing's last (vertical) grow is folded in here: only an uncovered pixel
+ * asks whether the column of the horizontal pass reaches it, which saves a full-size pass.
+ */
 const APPLY_FS = `#version 300 es
 precision highp float;
 precision highp int;
 uniform highp sampler2D u_crop;
-uniform highp sampler2D u_grown;  // grow(!grow(covered)): closing = its complement
-uniform float u_code;             // 1: the output keeps the code as channel 3; 0: an RGB tensor (lane 3 kept 0)
+uniform highp sampler2D u_grownH;  // the horizontal grow of !grow(covered): its vertical grow is the closing's complement
+uniform ivec2 u_size;
+uniform int u_r;
+uniform float u_code;              // 1: the output keeps the code as channel 3; 0: an RGB tensor (lane 3 kept 0)
 ${UP}
 layout(location = 0) out vec4 o;
+bool closed(ivec2 p) {
+  for (int k = max(-u_r, -p.y); k <= min(u_r, u_size.y - 1 - p.y); k++)
+    if (texelFetch(u_grownH, p + ivec2(0, k), 0).r > 0.5) return false;
+  return true;
+}
 void main() {
   ivec2 p = ivec2(gl_FragCoord.xy);
   vec4 x = texelFetch(u_crop, p, 0);
-  bool gap = x.a <= 0.0 && texelFetch(u_grown, p, 0).r <= 0.5;
+  bool gap = x.a <= 0.0 && closed(p);
   o = vec4(gap ? up(p) : x.rgb, x.a * u_code);
 }`;
 
@@ -153,7 +164,7 @@ export class FillPasses {
     this.grow = this.link(GROW_FS, ['u_src', 'u_size', 'u_dir', 'u_r', 'u_mode']);
     this.pull = this.link(PULL_FS, ['u_src', 'u_size', 'u_first']);
     this.push = this.link(PUSH_FS, ['u_level', ...UP_NAMES]);
-    this.apply = this.link(APPLY_FS, ['u_crop', 'u_grown', 'u_code', ...UP_NAMES]);
+    this.apply = this.link(APPLY_FS, ['u_crop', 'u_grownH', 'u_size', 'u_r', 'u_code', ...UP_NAMES]);
   }
 
   /**
@@ -170,12 +181,12 @@ export class FillPasses {
     for (const cap of [gl.BLEND, gl.DEPTH_TEST, gl.STENCIL_TEST, gl.SCISSOR_TEST, gl.CULL_FACE]) gl.disable(cap);
     gl.colorMask(true, true, true, true);
     gl.bindVertexArray(this.vao);
-    // closing: grow covered (h, v), then grow its complement (h, v); the closing is the complement of that
+    // closing: grow covered (h, v), then grow its complement (h here, v in the apply pass); the
+    // closing is the complement of that
     const r1 = Math.max(1, Math.round(r));
     this.growPass(src.tex, w, h, [1, 0], r1, 0, a);
     this.growPass(a.tex, w, h, [0, 1], r1, 1, b);
     this.growPass(b.tex, w, h, [1, 0], r1, 2, a);
-    this.growPass(a.tex, w, h, [0, 1], r1, 1, b);
     // pull: the levels' means
     let fine: { tex: WebGLTexture; w: number; h: number } = { tex: src.tex, w, h };
     plan.pyramid.forEach((t, i) => {
@@ -199,7 +210,9 @@ export class FillPasses {
     const p = this.apply;
     this.target(dst.fbo, w, h, p);
     this.bind(0, src.tex, p.loc.u_crop);
-    this.bind(1, b.tex, p.loc.u_grown);
+    this.bind(1, a.tex, p.loc.u_grownH);
+    gl.uniform2i(p.loc.u_size, w, h);
+    gl.uniform1i(p.loc.u_r, r1);
     gl.uniform1f(p.loc.u_code, dst.c === 4 ? 1 : 0);
     this.coarse(p, plan.colour[0], false, { w, h });
     gl.drawArrays(gl.TRIANGLES, 0, 3);
