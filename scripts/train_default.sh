@@ -37,7 +37,11 @@ SEED=${SEED:-0}
 VARY=${VARY:---points-range 10000,300000 --estimated-normals 0.3 --noise 0.3 --lit 0.2 --pair-step 2}
 # the temporal term (train --temporal W): 600 steps from the shipped default (footprint data, VIEWS=4) at W=3 and
 # at W=0.5 end equal on the test people: walk flicker 0.921 / 0.841 at 1 / 2 m for both, orbit 0.884 / 0.838 against
-# 0.885 / 0.840, orbit ST-LPIPS 0.642 against 0.641 of the input's; more weight buys nothing measurable
+# 0.885 / 0.840, orbit ST-LPIPS 0.642 against 0.641 of the input's; more weight buys nothing measurable. Nor
+# does more walking: 150 steps from the fill model on the walking people alone at W=3 left walk flicker at
+# 0.923 / 0.861. Its shimmer sits on the stripes' ragged splat edges, which move with the body, so twarp there is
+# the output's spatial error moved by the motion: it falls as the reconstruction gets sharper, and a blur after
+# the net raises it (0.7 px: 0.923 -> 0.942 at 1 m)
 TEMPORAL=${TEMPORAL:-0.5}
 # a mesh sample's colour (generate --colors): its texture averaged over its share of the surface, as a
 # sensor pixel of that size integrates and as the viewer samples a glTF person (bench/footprint.py);
@@ -110,7 +114,8 @@ STILL=$WORK/pairs_${SIZE}_${VIEWS}
 : "${WALK_VIEWS:=$(( VIEWS / 2 > 0 ? VIEWS / 2 : 1 ))}"  # cameras per depth and walker
 WALKING=$WORK/walk_${SIZE}_${WALK_VIEWS}_${WALKERS}
 DATA=$STILL
-[ "$WALKERS" -gt 0 ] && DATA=$WORK/pairs_${SIZE}_${VIEWS}_walk${WALKERS}
+# the joined set is named by both parts, so another walker share never resumes into this one
+[ "$WALKERS" -gt 0 ] && DATA=$WORK/pairs_${SIZE}_${VIEWS}_walk${WALKERS}x${WALK_VIEWS}
 EV=$WORK/eval_${SIZE}_${EVAL_VIEWS}
 RUN=$WORK/run_fast_${SIZE}_${STEPS}
 SAVE_EVERY=${SAVE_EVERY:-$(( STEPS / 20 > 0 ? STEPS / 20 : 1 ))}
