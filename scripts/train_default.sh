@@ -62,19 +62,23 @@ SHIFT=${SHIFT:-1}
 RECOLOUR=${RECOLOUR:-0.5}
 # the fast net's design: FastNet keywords as JSON without spaces; empty continues INIT's own design.
 # '{"in_ch":4,"hidden":44}' reads the splat code as a fourth input channel (bench/code.py);
-# '{"hidden":58,"smooth":1.0}' (nn.arch.FILTER_DESIGN, the shipped model's design) adds the reconstruction
+# '{"hidden":58,"smooth":1.0}' (nn.arch.FILTER_DESIGN) adds the reconstruction
 # filter (bench/smooth.py): a 1 px Gaussian over the pixels the splat code covers, which the ONNX graph leaves
 # to the viewer's composite pass (model metadata "filter"). 900 steps of it from the previous default (validation
 # chose step 300) brought walk flicker 0.961/0.950 -> 0.884/0.768, orbit 0.869/0.872 -> 0.829/0.756 and stereo
 # 0.882/0.899/0.921/0.958 -> 0.869/0.822/0.803/0.788 of the input's, for ST-LPIPS at 10k-100k +0.02. Its
 # coverage was first the colour's distance from white, which left the walking person's white suit unfiltered
 # (walk 0.904/0.810); on the training people the two coverages differ on 0.12 % of the covered pixels.
-# '{"hidden":58,"smooth":1.0,"fill":0.2}' (the shipped model's design) adds the hole fill before the net (splat.fill,
+# '{"hidden":58,"smooth":1.0,"fill":0.2}' adds the hole fill before the net (splat.fill,
 # model metadata "fill"; the viewer runs it in GL before either engine): the gaps a closing of the coverage by 0.2 x the
 # splat's edge finds, given pull-push colours. 600 steps of it from the previous default brought ST-LPIPS at 10k-300k
 # 0.861/0.793/0.630/0.440 -> 0.861/0.774/0.618/0.427 of the input's, 1-SSIM 0.970/0.957/0.895/0.854 ->
 # 0.954/0.941/0.874/0.812, orbit flicker 0.892/0.884 -> 0.882/0.862, walk 0.934/0.871 -> 0.923/0.861; stereo at 6 m
 # 0.857 -> 0.894 (1-3 m lower)
+# '{"hidden":58,"smooth":0.75,"fill":0.2}' (the shipped model's design): those weights with a narrower filter. bench/smooth
+# scored them better at 0.75 px than at 1 px on 14 of 16 figures; 200 steps more at 0.75 px lost on the validation people
+# (0.859 against 0.839 at step 0), so the shipped weights are step 0: ST-LPIPS 0.855/0.762/0.593/0.393, 1-SSIM
+# 0.956/0.941/0.870/0.797, orbit 0.885/0.860, walk 0.923/0.849, stereo 0.935/0.957/0.944/0.872
 ARCH_KWARGS=${ARCH_KWARGS:-}
 # the splat pass's parameters over the SplatParams defaults (a JSON file or a model), empty for the
 # defaults; the model's metadata carries them to the viewer
