@@ -75,10 +75,14 @@ RECOLOUR=${RECOLOUR:-0.5}
 # 0.861/0.793/0.630/0.440 -> 0.861/0.774/0.618/0.427 of the input's, 1-SSIM 0.970/0.957/0.895/0.854 ->
 # 0.954/0.941/0.874/0.812, orbit flicker 0.892/0.884 -> 0.882/0.862, walk 0.934/0.871 -> 0.923/0.861; stereo at 6 m
 # 0.857 -> 0.894 (1-3 m lower)
-# '{"hidden":58,"smooth":0.75,"fill":0.2}' (the shipped model's design): those weights with a narrower filter. bench/smooth
+# '{"hidden":58,"smooth":0.75,"fill":0.2}': those weights with a narrower filter. bench/smooth
 # scored them better at 0.75 px than at 1 px on 14 of 16 figures; 200 steps more at 0.75 px lost on the validation people
 # (0.859 against 0.839 at step 0), so the shipped weights are step 0: ST-LPIPS 0.855/0.762/0.593/0.393, 1-SSIM
 # 0.956/0.941/0.870/0.797, orbit 0.885/0.860, walk 0.923/0.849, stereo 0.935/0.957/0.944/0.872
+# '{"hidden":57,"smooth":0.75,"fill":0.2}' (the shipped model's design): one MLP unit fewer, so that the net and its
+# filter are 0.798 GMAC at 720², within the fast net's 0.8 (58 units made 0.801); --init keeps the 57 units with the
+# largest output weights (FastNet.adopt). Validation scored that start as the 58 units (0.839), and 200 steps more
+# lost again (0.864), so the shipped weights are step 0
 ARCH_KWARGS=${ARCH_KWARGS:-}
 # the splat pass's parameters over the SplatParams defaults (a JSON file or a model), empty for the
 # defaults; the model's metadata carries them to the viewer

@@ -61,7 +61,7 @@ def test_fast_is_small_identity_at_start():
     assert stride("fast") == 8 and stride("fast", blocks=1, coarse=3) == 16
     for net in (build("fast").eval(), build("fast", blocks=1, coarse=3).eval()):  # with the 1/16 branch too
         assert not any(isinstance(m, (torch.nn.InstanceNorm2d, torch.nn.BatchNorm2d)) for m in net.modules())
-        assert count_macs(net, 720, 720) <= 0.805e9  # the latency budget of a 720² tile (0.80 GMAC)
+        assert count_macs(net, 720, 720) <= 0.805e9  # 64 hidden units: 0.8046 GMAC (FILTER_DESIGN's 57: 0.798)
         assert count_macs(net, 720, 720) * 8 < count_macs(build("paper"), 720, 720)
         x = torch.rand(1, 3, 64, 64)
         with torch.no_grad():
@@ -99,7 +99,7 @@ def test_fast_reconstruction_filter_blurs_only_what_the_splats_cover(tmp_path):
     """FastNet(smooth=S): the net's image through a Gaussian of S px over the pixels the splat code
     covers, then the clip (untrained: the input so filtered); the background and a uniform patch's
     rim stay exact (no white bleeds in, where a plain blur mixed it), white cloth is filtered with
-    the rest; never trained; within the 720² budget with hidden 58; the exported graph takes RGB
+    the rest; never trained; within the 720² budget with hidden 57; the exported graph takes RGB
     and ends before the filter, which onnxruntime's output through apply_filter matches."""
     torch.manual_seed(0)
     net = build("fast", **FILTER_DESIGN).eval()
@@ -122,8 +122,8 @@ def test_fast_reconstruction_filter_blurs_only_what_the_splats_cover(tmp_path):
         net.out.bias.zero_()
         with pytest.raises(ValueError, match="splat code"):
             net(x[:, :3])  # the filter has no coverage without the code
-    assert count_params(net) == count_params(build("fast", hidden=58))  # nothing to learn in it
-    assert count_macs(net, 720, 720) <= 0.805e9 < count_macs(build("fast", smooth=1.0), 720, 720)
+    assert count_params(net) == count_params(build("fast", hidden=57))  # nothing to learn in it
+    assert count_macs(net, 720, 720) <= 0.8e9 < count_macs(build("fast", hidden=58, smooth=1.0), 720, 720)
     for p in net.parameters():  # trained in spirit
         p.data.add_(0.02 * torch.randn_like(p))
     meta = {"tile": 64, "splat": {}, "input_points": {}, "eval": {}, "training": {}}
@@ -144,7 +144,7 @@ def test_fast_reconstruction_filter_blurs_only_what_the_splats_cover(tmp_path):
     with pytest.raises(ValueError, match="splat code"):
         apply_filter(info["filter"], x[:, :3], raw)
     # the filter is the model's: metadata carried over from this model onto a net without one names none
-    plain = export_model(build("fast", hidden=58), tmp_path / "p.onnx", {**meta, "filter": info["filter"]})
+    plain = export_model(build("fast", hidden=57), tmp_path / "p.onnx", {**meta, "filter": info["filter"]})
     assert "filter" not in plain and data_channels_of(plain) == 3
 
 

@@ -304,20 +304,20 @@ def test_a_design_with_the_output_filter_trains_and_is_continued(tmp_path, capsy
 
     data = make_dataset(tmp_path / "code", code=True)
     base = ["train", "--steps", "2", "--crop", "32", "--lr", "1e-2", "--no-progress"]
-    design = '{"hidden": 58, "smooth": 1.0}'
+    design = '{"hidden": 57, "smooth": 1.0}'
     assert cli([*base, str(data), "--out", str(tmp_path / "a"), "--arch-kwargs", design]) == 0
     weights, ckpt = _weights(tmp_path / "a")
-    assert ckpt["arch_kwargs"] == {"hidden": 58, "smooth": 1.0}
+    assert ckpt["arch_kwargs"] == {"hidden": 57, "smooth": 1.0}
     assert not any(k.startswith("smooth.") for k in weights)  # nothing of it is trained or stored
     assert cli(["export", str(tmp_path / "a"), "--out", str(tmp_path / "a.onnx")]) == 0
     meta = read_metadata(tmp_path / "a.onnx")
-    assert meta["training"]["arch_kwargs"] == {"hidden": 58, "smooth": 1.0}
+    assert meta["training"]["arch_kwargs"] == {"hidden": 57, "smooth": 1.0}
     assert meta["filter"] == {"sigma": 1.0, "coverage": "splat code"} and meta["input_channels"] == 3
     assert (
         cli([*base, "--lr", "1e-12", str(data), "--out", str(tmp_path / "b"), "--init", str(tmp_path / "a.onnx")]) == 0
     )
     model, ckpt = load_checkpoint(tmp_path / "b", "last")
-    assert ckpt["arch_kwargs"] == {"hidden": 58, "smooth": 1.0}
+    assert ckpt["arch_kwargs"] == {"hidden": 57, "smooth": 1.0}
     assert torch.equal(model.smooth.kernel, gaussian3(1.0))
     x = PairDataset(data, None, channels=4)[0]["input"][None]  # RGB + the splat code
     sess = ort.InferenceSession(str(tmp_path / "a.onnx"), providers=["CPUExecutionProvider"])

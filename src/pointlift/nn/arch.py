@@ -8,7 +8,8 @@ are multiples of ``STRIDES[arch]``:
   residual blocks of 32; UpLayers (nearest x2 + ConvLayer) to 16 and 8 with the
   additive skips of the table (X + Y3, X + Y2, X + Y1); reflection pad + 9x9
   conv to 3. 108 771 parameters, 6.5 GMAC at 720x720. Exports at opset 9.
-- ``fast``: our design for latency (0.80 GMAC at 720x720, ~78 k parameters).
+- ``fast``: our design for latency (0.805 GMAC at 720x720 with its default 64 MLP units, ~78 k
+  parameters; the default model's 57, ``FILTER_DESIGN``, make 0.798 with its reconstruction filter).
   Space-to-depth by 8 first, so the context work happens at 1/8 resolution
   (1x1 patch embedding, a 3x3 conv, two residual blocks); an ICNR-initialised
   3x3 conv + depth-to-space by 2 brings the context to 1/4, where a two-layer
@@ -31,7 +32,8 @@ are multiples of ``STRIDES[arch]``:
   of the 1/8 convolutions, and at 1/16 a 3x3 conv costs a quarter. Its last
   conv starts at zero, so weights of the design without it load into the
   shared layers and the net starts as that one (``bench/context.py``).
-  Optional reconstruction filter (``smooth=SIGMA``; with ``hidden=58`` within 0.80 GMAC):
+  Optional reconstruction filter (``smooth=SIGMA``; with ``hidden=57`` within 0.8 GMAC, the filter's
+  0.019 included):
   a fixed 3x3 Gaussian before the clip over the pixels the splats cover (``Smooth``: a
   normalised convolution, so no white background bleeds into the outline). The splat image's
   texture edges jump from pixel to pixel as a person moves; the filter steadies them
@@ -70,8 +72,9 @@ from torch import nn
 from .. import model_meta
 
 ARCHS = ("paper", "fast")
-FILTER_DESIGN = {"hidden": 58, "smooth": 1.0}
-"""``fast`` with the reconstruction filter (sigma 1 px) and its MLP narrowed to stay within 0.80 GMAC at 720²."""
+FILTER_DESIGN = {"hidden": 57, "smooth": 1.0}
+"""``fast`` with the reconstruction filter (sigma 1 px) and its MLP narrowed to stay within 0.8 GMAC at 720²
+(0.798 with the filter's 0.019; 58 hidden units made 0.801)."""
 STRIDES = {"paper": 4, "fast": 8}
 """Input sides must be multiples of these (of twice the fast one with the coarse branch: ``stride``)."""
 
