@@ -31,6 +31,9 @@ BUNDLE = REPO / ".cache" / "headset" / "plan.mjs"
 TILE = 720
 FRAME_HZ = 72
 EYES = 2  # one tile per eye for one person in view
+FILL_RADIUS = 7
+"""The hole fill's closing radius planned: 0.2 x the splat's edge at 1 m and 10 k points (34.7 px at 720² in the
+model card's views), the widest those views use; the roofline does not depend on it, only the grows' fetches do."""
 
 # peak FLOP/s (fp32, fp16), memory bytes/s, fixed ms per pass; sources in SOURCES
 DEVICES = {
@@ -87,10 +90,11 @@ def bundle(name: str = "plan") -> Path:
     return out
 
 
-def trace(model: Path, size: int, precision: str) -> dict:
-    """The gl engine's own draws for ``model`` at size² (bench/headset/trace.ts), for a GPU replay."""
+def trace(model: Path, size: int, precision: str, fill_radius: int = 0) -> dict:
+    """The gl engine's own draws for ``model`` at size² (bench/headset/trace.ts), for a GPU replay; with
+    ``fill_radius`` the hole fill's draws first, at that closing radius, for a model that has one."""
     out = subprocess.run(
-        ["node", str(bundle("trace")), str(model), str(size), precision],
+        ["node", str(bundle("trace")), str(model), str(size), precision, *([str(fill_radius)] if fill_radius else [])],
         check=True,
         capture_output=True,
         text=True,
@@ -99,10 +103,11 @@ def trace(model: Path, size: int, precision: str) -> dict:
     return json.loads(out.stdout)
 
 
-def plan(model: Path, size: int = TILE, max_texture: int = 16384) -> dict:
-    """The gl engine's passes for ``model`` at size² (see bench/headset/plan.ts)."""
+def plan(model: Path, size: int = TILE, max_texture: int = 16384, fill_radius: int = 1) -> dict:
+    """The gl engine's passes for ``model`` at size² (see bench/headset/plan.ts), and under "fill" the hole
+    fill's at closing radius ``fill_radius`` for a model with one (none: an empty list)."""
     out = subprocess.run(
-        ["node", str(bundle()), str(model), str(size), str(max_texture)],
+        ["node", str(bundle()), str(model), str(size), str(max_texture), str(fill_radius)],
         check=True,
         capture_output=True,
         text=True,
@@ -114,7 +119,8 @@ def plan(model: Path, size: int = TILE, max_texture: int = 16384) -> dict:
 def pass_ms(p: dict, dev: dict, precision: str) -> dict:
     bpt = 16 if precision == "fp32" else 8
     compute = 2 * p["shaderMacs"] / dev[precision] * 1e3
-    moved = (p["srcTexels"] + p["texels"]) * bpt + p["constTexels"] * 16
+    # activations in the precision's format; weights, and the fill's masks and pyramid, in fixed ones
+    moved = (p["srcTexels"] + p.get("outTexels", p["texels"])) * bpt + p["constTexels"] * 16 + p.get("fixedBytes", 0)
     memory = moved / dev["bw"] * 1e3
     return {
         "compute": compute,
@@ -126,7 +132,9 @@ def pass_ms(p: dict, dev: dict, precision: str) -> dict:
 
 
 def predict(pl: dict, dev: dict, precision: str) -> dict:
-    per = [pass_ms(p, dev, precision) for p in pl["passes"]]
+    """The network's passes and its hole fill's (the plan's "fill", run first) on ``dev``: totals, and
+    "fill ms" the fill's share."""
+    per = [pass_ms(p, dev, precision) for p in pl.get("fill", []) + pl["passes"]]
     total = {k: sum(x[k] for x in per) for k in ("compute", "memory", "overhead", "bytes", "ms")}
     bound = {
         "compute": sum(x["ms"] for x in per if x["compute"] >= x["memory"]),
@@ -134,6 +142,7 @@ def predict(pl: dict, dev: dict, precision: str) -> dict:
     }
     total["bound"] = max(bound, key=bound.get) if max(bound.values()) > total["overhead"] else "overhead"
     total["per_pass"] = per
+    total["fill ms"] = sum(x["ms"] for x in per[: len(pl.get("fill", []))])
     return total
 
 
@@ -168,13 +177,15 @@ def networks() -> dict[str, Path]:
 
 
 def run() -> dict:
-    plans = {name: plan(path) for name, path in networks().items()}
+    plans = {name: plan(path, fill_radius=FILL_RADIUS) for name, path in networks().items()}
     measured = measured_h100()
     budget = 1000 / FRAME_HZ
     rows, calib = [], {}
     for (name, precision), ms in measured.items():
         if name in plans:
-            calib[(name, precision)] = ms / predict(plans[name], DEVICES["H100 SXM"], precision)["ms"]
+            # the replay runs the network's passes alone (trace.ts without a fill radius): so does its prediction
+            network = {**plans[name], "fill": []}
+            calib[(name, precision)] = ms / predict(network, DEVICES["H100 SXM"], precision)["ms"]
     for name, pl in plans.items():
         macs = sum(p["macs"] for p in pl["passes"])
         shader = sum(p["shaderMacs"] for p in pl["passes"])
@@ -188,6 +199,7 @@ def run() -> dict:
                     "device": dev_name,
                     "precision": precision,
                     "passes": len(pl["passes"]),
+                    "fill passes": len(pl["fill"]),
                     "GMAC": round(macs / 1e9, 3),
                     "shader GMAC": round(shader / 1e9, 3),
                     "G fetches": round(fetches / 1e9, 3),
@@ -195,6 +207,7 @@ def run() -> dict:
                     "compute ms": round(t["compute"], 3),
                     "memory ms": round(t["memory"], 3),
                     "overhead ms": round(t["overhead"], 2),
+                    "fill ms": round(t["fill ms"], 3),
                     "ms per tile": round(t["ms"], 3),
                     "bound": t["bound"],
                     "frame ms (2 eyes)": round(frame, 2),
@@ -216,6 +229,9 @@ def run() -> dict:
     notes = [
         f"per frame = {EYES} tiles of {TILE}² (one per eye, one person in view); {FRAME_HZ} Hz = {budget:.1f} ms per "
         "frame for everything (splats, network, composite, the compositor's own work)",
+        "ms per tile includes the model's hole fill (metadata fill: web/src/nn/fill.ts, run on each crop before the "
+        f"network; 'fill ms' its share, 'fill passes' its draws) at closing radius {FILL_RADIUS} px; paper, a fresh "
+        "export, has none; its masks are R8 and its pull-push levels RGBA32F whatever the precision",
         f"on the Quest 3 estimate, within the whole {FRAME_HZ} Hz frame: {', '.join(holds) or 'none'}; within half of "
         f"it (leaving the other half for splatting and compositing): {', '.join(half) or 'none'}",
         "roofline at 100 % of peak: real fragment-shader convolutions reach a fraction of it, so these are lower "
@@ -247,7 +263,7 @@ def run() -> dict:
             "compute ms": round(x["compute"], 4),
             "memory ms": round(x["memory"], 4),
         }
-        for p, x in zip(plans["fast"]["passes"], fast_q["per_pass"], strict=True)
+        for p, x in zip(plans["fast"]["fill"] + plans["fast"]["passes"], fast_q["per_pass"], strict=True)
     ]
     return {
         "name": "headset_cost",

@@ -164,11 +164,28 @@ def test_headset_plan_has_the_networks_multiply_adds(tmp_path, arch):
 
 
 def test_headset_plan_is_the_engines_own_passes():
-    """plan.ts counts passes like GlEngine.passesFor: the traced engine (trace.ts) draws the same ones."""
+    """plan.ts counts passes like GlEngine.passesFor and FillPasses.run: the traced engine and hole fill
+    (trace.ts) draw the same ones, the fill's first, for the model that has one (the default)."""
     hc = _headset()
-    for model in hc.networks().values():
-        plan, trace = hc.plan(model, 64), hc.trace(model, 64, "float32")
-        assert [p["texels"] for p in plan["passes"]] == [d["viewport"][2] * d["viewport"][3] for d in trace["draws"]]
+    fills = {}
+    for name, model in hc.networks().items():
+        plan, trace = hc.plan(model, 64, fill_radius=3), hc.trace(model, 64, "float32", fill_radius=3)
+        passes = plan["fill"] + plan["passes"]
+        assert [p["texels"] for p in passes] == [d["viewport"][2] * d["viewport"][3] for d in trace["draws"]]
+        fills[name] = len(plan["fill"])
+    assert fills == {"fast": 3 + 2 * 8, "paper": 0}  # 3 grows, LEVELS pulls and LEVELS - 1 pushes, the apply
+
+
+def test_headset_fill_counts_its_own_formats():
+    """The fill's masks are R8 and its levels RGBA32F at either precision: only its crop and output follow it."""
+    hc = _headset()
+    fill = hc.plan(hc.networks()["fast"], 64, fill_radius=2)["fill"]
+    dev = {"fp32": 1e12, "fp16": 2e12, "bw": 1e9, "pass_ms": 0.0}
+    grow, apply = fill[0], fill[-1]
+    assert hc.pass_ms(grow, dev, "fp32")["bytes"] == 64 * 64 * (16 + 1)  # reads the crop, writes a mask
+    assert hc.pass_ms(grow, dev, "fp16")["bytes"] == 64 * 64 * (8 + 1)
+    assert grow["fetchAct"] == 64 * 64 * 5  # 2r + 1 taps at most
+    assert hc.pass_ms(apply, dev, "fp32")["bytes"] == 64 * 64 * (16 + 16 + 1) + 32 * 32 * 16
 
 
 def test_headset_roofline_per_pass():

@@ -12,6 +12,8 @@
  * there must be mirrored in passesOf() below.
  */
 import { readFileSync } from 'node:fs';
+import { holeFillOf, readMetadata } from '../../web/src/model/metadata';
+import { LEVELS } from '../../web/src/nn/fill';
 import { type Act, type Step, planGraph } from '../../web/src/nn/graph';
 import { decodeModel } from '../../web/src/nn/onnx';
 import { layoutFor } from '../../web/src/nn/gl/tensor';
@@ -34,6 +36,10 @@ interface Pass {
   shaderMacs: number;
   /** multiply-adds of the network itself (ONNX semantics) */
   macs: number;
+  /** texels written in the precision's format, when not all of `texels` (the fill's R8 masks) */
+  outTexels?: number;
+  /** bytes moved in textures whose format is fixed whatever the precision (the fill's R8 masks, RGBA32F levels) */
+  fixedBytes?: number;
 }
 
 const texelsOf = (a: { c: number; h: number; w: number }, max: number) => {
@@ -111,16 +117,57 @@ function passesOf(s: Step, max: number): Pass[] {
   }
 }
 
+/**
+ * The hole fill's passes (FillPasses.run, web/src/nn/fill.ts) on a size² crop at closing radius r, in its
+ * order: three 1-D grows into R8 masks, LEVELS pulls and LEVELS - 1 pushes over RGBA32F levels, the apply
+ * pass. A grow stops at the first covered tap: its fetches are the worst case, 2r + 1 per texel.
+ */
+function fillPasses(size: number, r: number): Pass[] {
+  const taps = 2 * r + 1;
+  const crop = { w: size, h: size };
+  const levels: { w: number; h: number }[] = [];
+  for (let l = 1, w = size, h = size; l <= LEVELS; l++) {
+    w = Math.ceil(w / 2);
+    h = Math.ceil(h / 2);
+    levels.push({ w, h });
+  }
+  const n = (t: { w: number; h: number }) => t.w * t.h;
+  const full = n(crop);
+  const fill = (label: string, at: { w: number; h: number }, c: number, fetch: number, src: number, out: number,
+    fixedBytes: number): Pass => ({
+    label, out: { c, h: at.h, w: at.w }, texels: n(at), fetchAct: n(at) * fetch, fetchConst: 0,
+    srcTexels: src, constTexels: 0, shaderMacs: 0, macs: 0, outTexels: out, fixedBytes,
+  });
+  const passes = [
+    fill('Fill grow', crop, 1, taps, full, 0, full), // the crop's code -> an R8 mask
+    fill('Fill grow', crop, 1, taps, 0, 0, 2 * full), // mask -> mask
+    fill('Fill grow', crop, 1, taps, 0, 0, 2 * full),
+  ];
+  levels.forEach((at, i) => { // halvings: the crop's (rgb·w, w), then each level's, -> RGBA32F
+    passes.push(fill('Fill pull', at, 4, 4, i ? 0 : full, 0, 16 * ((i ? n(levels[i - 1]) : 0) + n(at))));
+  });
+  for (let l = LEVELS - 1; l >= 1; l--) { // level l's (c, w) and the coarser colour -> level l's colour
+    const at = levels[l - 1];
+    passes.push(fill('Fill push', at, 4, 5, 0, 0, 16 * (2 * n(at) + n(levels[l]))));
+  }
+  // the crop, the last mask's column and level 1's colour -> the filled crop
+  passes.push(fill('Fill apply', crop, 4, 1 + taps + 4, full, full, full + 16 * n(levels[0])));
+  return passes;
+}
+
 function main(): void {
-  const [file, sizeArg, maxArg] = process.argv.slice(2);
-  if (!file || !sizeArg) throw new Error('usage: node plan.mjs MODEL.onnx SIZE [MAX_TEXTURE_SIZE]');
-  const size = Number(sizeArg), max = Number(maxArg ?? 16384);
-  const model = decodeModel(readFileSync(file));
+  const [file, sizeArg, maxArg, radiusArg] = process.argv.slice(2);
+  if (!file || !sizeArg) throw new Error('usage: node plan.mjs MODEL.onnx SIZE [MAX_TEXTURE_SIZE [FILL_RADIUS]]');
+  const size = Number(sizeArg), max = Number(maxArg ?? 16384), radius = Number(radiusArg ?? 1);
+  const bytes = readFileSync(file);
+  const model = decodeModel(bytes);
   const plan = planGraph(model, size, size);
   const passes = plan.steps.flatMap((s) => passesOf(s, max));
+  // a model with a hole fill (metadata `fill`) has its passes run on each crop before the network's
+  const fill = holeFillOf(readMetadata(bytes)) ? fillPasses(size, radius) : [];
   process.stdout.write(JSON.stringify({
     model: file, size, maxTextureSize: max, steps: plan.steps.length,
-    input: { c: plan.input.c, h: plan.input.h, w: plan.input.w }, passes,
+    input: { c: plan.input.c, h: plan.input.h, w: plan.input.w }, passes, fill, fillRadius: fill.length ? radius : 0,
   }) + '\n');
 }
 

@@ -5,9 +5,15 @@
  * for bench/gpu/gl_engine.py to replay on a real GPU through EGL (moderngl). Texture contents are
  * not recorded: timing does not depend on them, and the replay fills them with random values.
  *
- *   node trace.mjs MODEL.onnx SIZE float32|float16 > trace.json   (bundled by bench/headset_cost.py)
+ * Given FILL_RADIUS, a model with a hole fill (metadata `fill`) has its passes (web/src/nn/fill.ts) traced
+ * first, on a crop with its splat code at that closing radius, as the viewer runs them before the network
+ * (their uniforms are not recorded: the GPU replay traces the network alone).
+ *
+ *   node trace.mjs MODEL.onnx SIZE float32|float16 [FILL_RADIUS] > trace.json   (bundled by bench/headset_cost.py)
  */
 import { readFileSync } from 'node:fs';
+import { holeFillOf, readMetadata } from '../../web/src/model/metadata';
+import { FillPasses } from '../../web/src/nn/fill';
 import { GlEngine } from '../../web/src/nn/gl/engine';
 import { decodeModel } from '../../web/src/nn/onnx';
 
@@ -53,6 +59,7 @@ function recorder() {
       locations.set(key, { prog: p.id, name });
       return key;
     },
+    uniform1f: () => undefined, uniform2i: () => undefined,
     uniform1i: (loc: string, v: number) => {
       const l = locations.get(loc)!;
       programs.get(l.prog)!.units[l.name] = v;
@@ -99,14 +106,18 @@ function recorder() {
 }
 
 function main(): void {
-  const [file, sizeArg, precision] = process.argv.slice(2);
-  if (!file || !sizeArg) throw new Error('usage: node trace.mjs MODEL.onnx SIZE [float32|float16]');
+  const [file, sizeArg, precision, radiusArg] = process.argv.slice(2);
+  if (!file || !sizeArg) throw new Error('usage: node trace.mjs MODEL.onnx SIZE [float32|float16 [FILL_RADIUS]]');
   const size = Number(sizeArg);
   const rec = recorder();
   const format = (precision ?? 'float32') as 'float32' | 'float16';
-  const engine = new GlEngine(rec.gl, decodeModel(readFileSync(file)), { precision: format });
+  const bytes = readFileSync(file);
+  const engine = new GlEngine(rec.gl, decodeModel(bytes), { precision: format });
+  const fill = radiusArg && holeFillOf(readMetadata(bytes)) ? new FillPasses(rec.gl) : null;
   const input = engine.upload(new Float32Array(3 * size * size), 3, size, size);
-  rec.draws.length = 0; // the upload draws nothing; what follows is one run of the network
+  const crop = fill ? engine.upload(new Float32Array(4 * size * size), 4, size, size) : null;
+  rec.draws.length = 0; // the uploads draw nothing; what follows is one crop's fill (if any) and network
+  if (fill && crop) fill.run(crop, Number(radiusArg), input);
   const output = engine.run(input);
   process.stdout.write(JSON.stringify({
     model: file, size, precision: precision ?? 'float32', vertex: rec.vertex(),
