@@ -14,9 +14,21 @@ scripts/train_default.sh: ST-LPIPS and 1-SSIM per density, flicker on an orbit (
 frame) and on a walking person seen by a still camera at 72 Hz, and stereo (eyes 63 mm apart),
 each model / raw input.
 
+A second table gives ST-LPIPS and 1-SSIM per depth: the test people at all four densities and the
+walking person's frames. No one sigma suits every depth, nor does one follow the splat's size: with
+the weights of the 58-unit default (bench/results: POINTLIFT_SMOOTH_BASE from `git show
+07e5609:models/default/model.onnx`, which the shipped 57-unit model matches within 0.001 on every
+figure of its card) the walking person at 2 m (crisp prints on 4-px splats) scores ST-LPIPS 0.95x /
+1.06x / 1.62x the input at sigma 0.35 / 0.5 / 0.75, the test people at 3 m are best at 0.5 (0.505x)
+and at 6 m, the smallest splats, at 0.75 in 1-SSIM, while flicker at 1 m needs 0.75 (walk 0.94 at
+0.5). Without the filter the same weights score ST-LPIPS 0.81 / 0.63 / 0.42 / 0.30 of the input at
+10 k - 300 k points, far below the filtered 0.86 / 0.76 / 0.59 / 0.39, but flicker 0.95 / 0.98
+(orbit) and 0.99 / 0.99 (walk) and stereo at 6 m 1.05: the filter buys the motion and stereo
+targets with perception, and even unfiltered 10 k / 30 k stay above the issue's 0.5x.
+
 Evaluation sets: POINTLIFT_SMOOTH_EVAL (a folder with density/, orbit/, walk/ and stereo/, e.g.
 scripts/train_default.sh's eval folder), else small ones generated once into .cache/bench_smooth.
-POINTLIFT_SMOOTH_SIGMAS (default 0,0.5,0.7,1); POINTLIFT_SMOOTH_MODELS: more ONNX files to
+POINTLIFT_SMOOTH_SIGMAS (default 0,0.35,0.5,0.75,1); POINTLIFT_SMOOTH_MODELS: more ONNX files to
 score (comma-separated, e.g. a model trained with the filter); POINTLIFT_SMOOTH_VIEWS: density
 views scored (default all).
 """
@@ -69,17 +81,23 @@ def digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()[:12]
 
 
-def score(model: Path, ev: Path, out: Path) -> dict:
-    """One row: the model's figures / the input's on every set."""
+METRICS = {"density": "l1,ssim,stlpips_alex", "walk": "l1,stlpips_alex", "orbit": "l1", "stereo": "l1"}
+"""What each set is scored by: flicker and stereo are twarp, which needs no perceptual metric; the walk's
+ST-LPIPS per depth shows what the filter costs on crisp prints (CesiumMan's suit)."""
+
+
+def score(model: Path, ev: Path, out: Path) -> tuple[dict, list[dict]]:
+    """One row, the model's figures / the input's on every set, and its rows of the per-depth table."""
     views = os.environ.get("POINTLIFT_SMOOTH_VIEWS")
     row: dict = {}
+    by_depth: dict[str, dict] = {}
     for kind in ("density", "orbit", "walk", "stereo"):
         res = out / f"eval-{kind}"
-        if not (res / "eval.json").exists():  # motion and stereo need no perceptual metric: their scores are twarp
-            metrics = "l1,ssim,stlpips_alex" if kind == "density" else "l1"
-            pl("eval", str(ev / kind), "--model", str(model), "--out", str(res), "--no-progress", "--metrics", metrics,
-               *(["--views", views] if views and kind == "density" else []))  # fmt: skip
-        summary = json.loads((res / "eval.json").read_text())
+        summary = json.loads((res / "eval.json").read_text()) if (res / "eval.json").exists() else {}
+        if not set(METRICS[kind].split(",")) <= set(summary.get("metrics", [])):  # not yet scored so
+            pl("eval", str(ev / kind), "--model", str(model), "--out", str(res), "--no-progress", "--metrics",
+               METRICS[kind], *(["--views", views] if views and kind == "density" else []))  # fmt: skip
+            summary = json.loads((res / "eval.json").read_text())
         if kind == "density":
             levels = sorted(summary["density"].items(), key=lambda kv: kv[1]["points"])
             for metric, name in (("stlpips_alex", "ST-LPIPS"), ("ssim", "1-SSIM")):
@@ -87,21 +105,32 @@ def score(model: Path, ev: Path, out: Path) -> dict:
         else:
             figures = summary["summary"]["stereo" if kind == "stereo" else "flicker"]
             row |= {f"{kind} {d}": round(v, 3) for d, v in figures.items() if d != "all" and v is not None}
-    return row
+        if kind in ("density", "walk"):  # per depth: the test people at every density, and the walking person
+            person = "test people" if kind == "density" else "walking person"
+            for d, ratio in summary["table"]["ratio"].items():
+                if d.endswith("m"):  # the depth groups ("1m"), not the densities ("10k") or "all"
+                    cell = by_depth.setdefault(f"{person} {d}", {})
+                    cell |= {"ST-LPIPS ×input": round(ratio["stlpips_alex"], 3)}
+                    cell |= {"1-SSIM ×input": round(ratio["ssim"], 3)} if "ssim" in ratio else {}
+    return row, [{"views": k} | v for k, v in by_depth.items()]
 
 
 def run() -> dict:
     work = REPO / ".cache/bench_smooth"
     ev = eval_sets(work)
-    sigmas = [float(s) for s in os.environ.get("POINTLIFT_SMOOTH_SIGMAS", "0,0.5,0.7,1").split(",")]
-    rows = []
-    for sigma in sigmas:
-        model = with_filter(sigma, work / f"{BASE.stem}_s{sigma:g}.onnx")
-        label = f"{BASE.parent.name}/{BASE.name} weights, " + (f"filter σ {sigma:g} px" if sigma else "no filter")
-        rows.append({"model": label} | score(model, ev, work / f"model_{digest(model)}"))
-    for extra in filter(None, os.environ.get("POINTLIFT_SMOOTH_MODELS", "").split(",")):
-        path = Path(extra)
-        rows.append({"model": f"{path.parent.name}/{path.name}"} | score(path, ev, work / f"model_{digest(path)}"))
+    sigmas = [float(s) for s in os.environ.get("POINTLIFT_SMOOTH_SIGMAS", "0,0.35,0.5,0.75,1").split(",")]
+    rows, depth_rows = [], []
+    models = [
+        (f"{BASE.parent.name}/{BASE.name} weights, " + (f"filter σ {sigma:g} px" if sigma else "no filter"),
+         with_filter(sigma, work / f"{BASE.stem}_s{sigma:g}.onnx"))
+        for sigma in sigmas
+    ]  # fmt: skip
+    extras = filter(None, os.environ.get("POINTLIFT_SMOOTH_MODELS", "").split(","))
+    models += [(f"{Path(p).parent.name}/{Path(p).name}", Path(p)) for p in extras]
+    for label, model in models:
+        row, per_depth = score(model, ev, work / f"model_{digest(model)}")
+        rows.append({"model": label} | row)
+        depth_rows += [{"model": label} | r for r in per_depth]
     return {
         "name": "smooth",
         "title": "Reconstruction filter: a model's weights with a fixed 3x3 Gaussian of σ px over the covered pixels",
@@ -115,5 +144,12 @@ def run() -> dict:
             f"rows: {BASE.parent.name}/{BASE.name}'s weights and MLP with the filter at each σ (0: none), not retrained: "
             "what the filter alone does to the model (a model trained with it learns to sharpen where the losses ask); "
             "coverage: the pixels whose splat code is above 0",
+        ],
+        "tables": [
+            {
+                "title": "Per depth: ST-LPIPS and 1-SSIM / the raw input (the test people at all four densities; "
+                "the walking person's frames)",
+                "rows": sorted(depth_rows, key=lambda r: (r["views"].split(" ")[-1], r["views"])),
+            }
         ],
     }
