@@ -133,8 +133,11 @@ def test_ddp_two_gloo_processes_match_one_process_with_the_temporal_term(paired,
     assert res.returncode == 0, res.stderr[-3000:]
     a, _ = run_weights(tmp_path / "one")
     b, _ = run_weights(tmp_path / "two")
+    # Adam's first steps are about lr x sign(g): where a gradient is near eps, the all-reduce's other order of
+    # sums moves a weight by a few 1e-5 on some CPUs (3.5e-5 seen); pairs sharded apart from their samples
+    # would move them by the order of lr (3e-3)
     for k in a:
-        assert torch.allclose(a[k], b[k], atol=1e-5, rtol=0), k
+        assert torch.allclose(a[k], b[k], atol=1e-4, rtol=0), k
     assert [float(r["temporal"]) for r in log_rows(tmp_path / "one")] == pytest.approx(
         [float(r["temporal"]) for r in log_rows(tmp_path / "two")], rel=1e-5
     )
