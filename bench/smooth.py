@@ -28,7 +28,8 @@ targets with perception, and even unfiltered 10 k / 30 k stay above the issue's 
 
 Evaluation sets: POINTLIFT_SMOOTH_EVAL (a folder with density/, orbit/, walk/ and stereo/, e.g.
 scripts/train_default.sh's eval folder), else small ones generated once into .cache/bench_smooth.
-POINTLIFT_SMOOTH_SIGMAS (default 0,0.35,0.5,0.75,1); POINTLIFT_SMOOTH_MODELS: more ONNX files to
+POINTLIFT_SMOOTH_SIGMAS (default 0,0.35,0.5,0.75,1); POINTLIFT_SMOOTH_RULES: sigmas by distance, a JSON list of
+[[metres, px], ...] knot lists (default RULES; [] for none); POINTLIFT_SMOOTH_MODELS: more ONNX files to
 score (comma-separated, e.g. a model trained with the filter); POINTLIFT_SMOOTH_VIEWS: density
 views scored (default all).
 """
@@ -61,8 +62,8 @@ def eval_sets(work: Path) -> Path:
     return ev
 
 
-def with_filter(sigma: float, out: Path) -> Path:
-    """BASE's weights in its design with the filter at ``sigma`` (0: none), exported afresh (seconds):
+def with_filter(sigma: float | list, out: Path) -> Path:
+    """BASE's weights in its design with the filter at ``sigma`` (0: none; knots: by distance), exported afresh (seconds):
     the scores are kept under the exported file's digest, so a changed filter is scored again."""
     from pointlift.export import export_model
     from pointlift.model_meta import read_metadata
@@ -75,6 +76,20 @@ def with_filter(sigma: float, out: Path) -> Path:
     auto = ("arch", "input_name", "output_name", "stride", "input_channels", "layout", "format", "eval")
     export_model(net, out, {k: v for k, v in read_metadata(BASE).items() if k not in auto})
     return out
+
+
+RULES = [[[1.0, 0.75], [2.0, 0.5]]]
+"""Sigmas by the person's distance ([metres, px] knots, model_meta.filter_sigma) scored beside the fixed ones."""
+
+
+def sigma_label(sigma: float | list) -> str:
+    if isinstance(sigma, list):
+        return "filter σ by distance " + " → ".join(f"{px:g} px at {m:g} m" for m, px in sigma)
+    return f"filter σ {sigma:g} px" if sigma else "no filter"
+
+
+def digest_of(sigma: float | list) -> str:
+    return f"{sigma:g}" if not isinstance(sigma, list) else hashlib.sha256(json.dumps(sigma).encode()).hexdigest()[:8]
 
 
 def digest(path: Path) -> str:
@@ -118,11 +133,12 @@ def score(model: Path, ev: Path, out: Path) -> tuple[dict, list[dict]]:
 def run() -> dict:
     work = REPO / ".cache/bench_smooth"
     ev = eval_sets(work)
-    sigmas = [float(s) for s in os.environ.get("POINTLIFT_SMOOTH_SIGMAS", "0,0.35,0.5,0.75,1").split(",")]
+    sigmas: list = [float(s) for s in os.environ.get("POINTLIFT_SMOOTH_SIGMAS", "0,0.35,0.5,0.75,1").split(",")]
+    sigmas += json.loads(os.environ.get("POINTLIFT_SMOOTH_RULES", json.dumps(RULES)))
     rows, depth_rows = [], []
     models = [
-        (f"{BASE.parent.name}/{BASE.name} weights, " + (f"filter σ {sigma:g} px" if sigma else "no filter"),
-         with_filter(sigma, work / f"{BASE.stem}_s{sigma:g}.onnx"))
+        (f"{BASE.parent.name}/{BASE.name} weights, {sigma_label(sigma)}",
+         with_filter(sigma, work / f"{BASE.stem}_s{digest_of(sigma)}.onnx"))
         for sigma in sigmas
     ]  # fmt: skip
     extras = filter(None, os.environ.get("POINTLIFT_SMOOTH_MODELS", "").split(","))
@@ -141,7 +157,8 @@ def run() -> dict:
             "raw input (below 1: better than the input)",
             "ST-LPIPS and 1-SSIM per input density; orbit / walk: flicker twarp(output) / twarp(input) per depth "
             "(orbit 0.5° a frame, walk: a still camera at 72 Hz); stereo: the same form between eyes 63 mm apart",
-            f"rows: {BASE.parent.name}/{BASE.name}'s weights and MLP with the filter at each σ (0: none), not retrained: "
+            f"rows: {BASE.parent.name}/{BASE.name}'s weights and MLP with the filter at each σ (0: none; by distance: "
+            "linear between the knots, held beyond them, model_meta.filter_sigma), not retrained: "
             "what the filter alone does to the model (a model trained with it learns to sharpen where the losses ask); "
             "coverage: the pixels whose splat code is above 0",
         ],

@@ -145,6 +145,18 @@ def test_a_valid_model_passes(tmp_path):
     assert validate_model(_onnx(tmp_path / "m.onnx", GOOD))["stride"] == 1
     spec = {"sigma": 1.0, "coverage": "splat code"}
     assert validate_model(_onnx(tmp_path / "f.onnx", {**GOOD, "filter": spec}))["filter"] == spec
+    knots = {"sigma": [[1.0, 0.75], [2.0, 0.5]], "coverage": "splat code"}  # sigma by the person's distance
+    assert validate_model(_onnx(tmp_path / "k.onnx", {**GOOD, "filter": knots}))["filter"] == knots
+
+
+@pytest.mark.parametrize(
+    "sigma", [[], [[2.0, 0.5], [1.0, 0.75]], [[1.0, 0.75], [1.0, 0.5]], [[1.0, 0.0]], [[1.0]], [[1.0, "0.5"]], [1, 0.5]]
+)
+def test_bad_filter_knots_are_refused(sigma, tmp_path):
+    """Knots the viewer could not read a sigma from (empty, unordered, repeated, not positive, not pairs)."""
+    path = _onnx(tmp_path / "k.onnx", {**GOOD, "filter": {"sigma": sigma, "coverage": "splat code"}})
+    with pytest.raises(PointliftError, match=r"k\.onnx: bad pointlift metadata \(filter .*knots at increasing"):
+        validate_model(path)
 
 
 @pytest.mark.parametrize(

@@ -11,7 +11,7 @@ import torch
 from pointlift.errors import PointliftError
 from pointlift.export import export_model
 from pointlift.nn import losses, metrics
-from pointlift.model_meta import LAYOUTS, read_metadata, validate_model
+from pointlift.model_meta import LAYOUTS, filter_sigma, read_metadata, validate_model
 from pointlift.model_meta import data_channels as data_channels_of
 from pointlift.nn.arch import (
     FILTER_DESIGN,
@@ -146,6 +146,44 @@ def test_fast_reconstruction_filter_blurs_only_what_the_splats_cover(tmp_path):
     # the filter is the model's: metadata carried over from this model onto a net without one names none
     plain = export_model(build("fast", hidden=57), tmp_path / "p.onnx", {**meta, "filter": info["filter"]})
     assert "filter" not in plain and data_channels_of(plain) == 3
+
+
+def test_a_filter_whose_sigma_follows_the_distance(tmp_path):
+    """FastNet(smooth=[[metres, px], ...]): each image of a batch filtered at the sigma of its person's
+    distance (model_meta.filter_sigma: linear between knots, held beyond them), as the one-sigma filter
+    does at that sigma; no distance is an error, not a guess; the metadata carries the knots and
+    onnxruntime's output through apply_filter at a distance matches torch at it."""
+    torch.manual_seed(1)
+    knots = [[1.0, 0.75], [2.0, 0.5]]
+    net = build("fast", hidden=57, smooth=knots).eval()
+    for p in net.parameters():
+        p.data.add_(0.02 * torch.randn_like(p))
+    x = torch.cat([_person(torch.rand(3, 22, 30) * 0.9) for _ in range(4)])
+    dists = [0.5, 1.0, 1.5, 6.0]
+    with torch.no_grad():
+        y = net(x, torch.tensor(dists))
+        for i, (d, sigma) in enumerate(zip(dists, [0.75, 0.75, 0.625, 0.5], strict=True)):
+            one = build("fast", hidden=57, smooth=sigma).eval()
+            one.load_state_dict(net.state_dict())
+            np.testing.assert_allclose(y[i].numpy(), one(x[i : i + 1])[0].numpy(), atol=1e-6)
+            assert filter_sigma(knots, d) == pytest.approx(sigma)
+        assert not torch.allclose(y[0], net(x[:1], 6.0)[0], atol=1e-3)  # the distance counts
+        with pytest.raises(ValueError, match="distance"):
+            net(x)
+    info = export_model(
+        net, tmp_path / "k.onnx", {"tile": 64, "splat": {}, "input_points": {}, "eval": {}, "training": {}}
+    )
+    assert info["filter"] == {"sigma": knots, "coverage": "splat code"} and info["parity"] < 1e-4
+    meta = read_metadata(tmp_path / "k.onnx")
+    sess = ort.InferenceSession(str(tmp_path / "k.onnx"), providers=["CPUExecutionProvider"])
+    graph_out = torch.cat([torch.from_numpy(sess.run(None, {"input": x[i : i + 1, :3].numpy()})[0]) for i in range(4)])
+    with torch.no_grad():
+        np.testing.assert_allclose(apply_filter(meta["filter"], x, graph_out, dists).numpy(), y.numpy(), atol=1e-5)
+    with pytest.raises(ValueError, match="distance"):
+        apply_filter(meta["filter"], x, graph_out)
+    for bad in ([], [[2.0, 0.5], [1.0, 0.75]], [[1.0, -0.5]]):
+        with pytest.raises(ValueError, match="knots"):
+            build("fast", smooth=bad)
 
 
 def test_refit_starts_a_narrower_mlp_where_the_wider_one_was():

@@ -254,7 +254,7 @@ def evaluate(
                 x = rgb_of(crop_to_stride(sample["raw"], s)[None])  # the raw input: the baseline
                 y = crop_to_stride(sample["target"], s)[None]
                 m = crop_to_stride(sample["mask"], s)
-                out_img = rgb_of(run_onnx(sess, x_in, meta))
+                out_img = rgb_of(run_onnx(sess, x_in, meta, sample["depth"]))
                 for n, fn in fns.items():
                     scores["baseline"][n].append(cache.get(sample["id"], n, partial(_score, fn, x, y)))
                     scores["model"][n].append(float(fn(out_img, y)[0]))

@@ -137,15 +137,16 @@ def fold_constants(proto: onnx.ModelProto) -> None:
     graph.initializer.extend(kept)
 
 
-def run_onnx(sess: Any, x: torch.Tensor, meta: dict[str, Any]) -> torch.Tensor:
+def run_onnx(sess: Any, x: torch.Tensor, meta: dict[str, Any], dist: Any = None) -> torch.Tensor:
     """What a model file makes of the splat image ``x`` (N, C, H, W; model_meta.data_channels of
     them), as the viewer shows it: its graph in the onnxruntime session ``sess`` on the graph's
     input channels, then the reconstruction filter and clip its metadata (``meta``: read_metadata)
-    asks for (nn.arch.apply_filter, reading the splat code, channel 3)."""
+    asks for (nn.arch.apply_filter, reading the splat code, channel 3; ``dist``: the person's distance,
+    where the filter's sigma follows it)."""
     names = (meta.get("input_name") or sess.get_inputs()[0].name, meta.get("output_name") or sess.get_outputs()[0].name)
     graph_in = np.ascontiguousarray(x[:, : int(meta.get("input_channels", 3))].numpy())
     y = torch.from_numpy(np.asarray(sess.run([names[1]], {names[0]: graph_in})[0]))
-    return apply_filter(meta.get("filter"), x, y)
+    return apply_filter(meta.get("filter"), x, y, dist)
 
 
 def parity(model: torch.nn.Module, onnx_path: str | os.PathLike[str], sizes: Sequence[tuple[int, int]]) -> float:
@@ -160,9 +161,10 @@ def parity(model: torch.nn.Module, onnx_path: str | os.PathLike[str], sizes: Seq
         x = torch.rand(1, data_channels(model), h, w, generator=gen)
         if x.shape[1] > 3:  # a splat code: 0 (no splat) on about a third of the pixels, as on a splat image
             x[:, 3] *= x[:, 3] > 0.3
-        with torch.no_grad():
-            ref = model(x).numpy()
-            out = run_onnx(sess, x, {"filter": filter_spec(model), "input_channels": in_channels(model)}).numpy()
+        with torch.no_grad():  # a person 1.5 m away, for a filter whose sigma follows the distance
+            ref = model(x, 1.5).numpy()
+            meta = {"filter": filter_spec(model), "input_channels": in_channels(model)}
+            out = run_onnx(sess, x, meta, 1.5).numpy()
         if out.shape != ref.shape:
             raise PointliftError(f"{onnx_path}: output shape {out.shape} != torch {ref.shape}")
         worst = max(worst, float(np.abs(out - ref).max()))

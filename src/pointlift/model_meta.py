@@ -8,6 +8,7 @@ model always sees the splats it was trained on.
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 from pathlib import Path
@@ -31,9 +32,11 @@ KEYS = {
     "pointlift.splat": "JSON SplatParams the training inputs were rendered with",
     "pointlift.input_points": "JSON {'fraction': f}, {'points': n} or {'range': [lo, hi]}: input density of the training data",
     "pointlift.eval": "JSON evaluation figures (Table 3, per depth) on held-out people",
-    "pointlift.filter": "JSON {'sigma': px, 'coverage': 'splat code'}, only where the graph leaves its output unfiltered and "
+    "pointlift.filter": "JSON {'sigma': px or [[metres, px], ...], 'coverage': 'splat code'}, only where the graph leaves its "
+    "output unfiltered and "
     "unclipped: the consumer applies the reconstruction filter over the pixels where the splat code of the input's splat "
-    "image is above 0, then clips to [0, 1] (nn.arch.apply_filter)",
+    "image is above 0, then clips to [0, 1] (nn.arch.apply_filter); a list of knots gives sigma by the person's distance "
+    "(filter_sigma)",
     "pointlift.fill": "JSON {'close': c}, only for a model trained on filled splat images: before the graph, the consumer "
     "fills the gaps a closing of the coverage (splat code > 0) by c x the splat's edge in pixels finds with pull-push "
     "colours (splat.fill.fill_holes; in the viewer web/src/nn/fill.ts)",
@@ -143,7 +146,8 @@ def validate_model(path: str | os.PathLike) -> dict:
     if "filter" in meta and not _good_filter(meta["filter"]):
         raise fail(
             path,
-            f"bad pointlift metadata (filter {json.dumps(meta['filter'])}: expected a positive sigma and coverage 'splat code')",
+            f"bad pointlift metadata (filter {json.dumps(meta['filter'])}: expected a positive sigma, or [metres, sigma] "
+            "knots at increasing distances, and coverage 'splat code')",
         )
     if "fill" in meta and not _good_fill(meta["fill"]):
         raise fail(path, f"bad pointlift metadata (fill {json.dumps(meta['fill'])}: expected a positive close)")
@@ -157,11 +161,46 @@ def validate_model(path: str | os.PathLike) -> dict:
 
 
 def _good_filter(spec: object) -> bool:
-    """A ``filter`` the viewer and nn.arch.apply_filter can apply: a positive, finite sigma, coverage from the splat code."""
+    """A ``filter`` the viewer and nn.arch.apply_filter can apply: a positive, finite sigma (or knots of
+    them, ``good_sigma``), coverage from the splat code."""
     if not isinstance(spec, dict) or set(spec) != {"sigma", "coverage"} or spec["coverage"] != FILTER_COVERAGE:
         return False
-    sigma = spec["sigma"]
-    return isinstance(sigma, (int, float)) and not isinstance(sigma, bool) and 0 < sigma < 1e6
+    return good_sigma(spec["sigma"])
+
+
+def _positive(v: object) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and 0 < v < 1e6
+
+
+def good_sigma(sigma: object) -> bool:
+    """A filter's sigma: a positive number of pixels, or a non-empty list of ``[metres, px]`` knots at
+    strictly increasing positive distances (``filter_sigma``)."""
+    if _positive(sigma):
+        return True
+    if not isinstance(sigma, (list, tuple)) or not sigma:
+        return False
+    if not all(isinstance(k, (list, tuple)) and len(k) == 2 and _positive(k[0]) and _positive(k[1]) for k in sigma):
+        return False
+    return all(a[0] < b[0] for a, b in itertools.pairwise(sigma))
+
+
+def filter_sigma(sigma: float | list, dist: float | None) -> float:
+    """The reconstruction filter's sigma in pixels for a person ``dist`` metres from the eye (the
+    distance the hole fill's radius reads: splat.fill.edge_px). ``sigma`` is a filter's: a number, the
+    same at every distance, or ``[metres, px]`` knots, linear between them and held beyond the first and
+    the last (a near person's splat edges jump further from frame to frame than a far one's, and a far
+    person's texture is finer in pixels: bench/smooth.py). The viewer's twin: web/src/nn/pipeline.ts."""
+    if not isinstance(sigma, (list, tuple)):
+        return float(sigma)
+    if dist is None:
+        raise ValueError("a filter whose sigma follows the distance needs each view's distance")
+    knots = [(float(d), float(s)) for d, s in sigma]
+    if dist <= knots[0][0]:
+        return knots[0][1]
+    for (d0, s0), (d1, s1) in itertools.pairwise(knots):
+        if dist <= d1:
+            return s0 + (s1 - s0) * (dist - d0) / (d1 - d0)
+    return knots[-1][1]
 
 
 def _good_fill(spec: object) -> bool:

@@ -557,15 +557,18 @@ class Trainer:
         x = batch["input"].to(device, non_blocking=True)
         y = batch["target"].to(device, non_blocking=True)
         pair, n = cfg.temporal > 0, x.shape[0]
+        dist = batch["depth"]  # each crop's person distance (a filter whose sigma follows it)
         if pair:  # frame b rides in the same forward (one DDP forward per backward)
             x = torch.cat([x, batch[PARTNER_KEYS["input"]].to(device, non_blocking=True)])
+            dist = torch.cat([dist, dist])
         if cfg.shift > 0:  # so does the shifted window, last
             x = torch.cat([x, batch[SHIFT_KEY].to(device, non_blocking=True)])
+            dist = torch.cat([dist, batch["depth"]])
         if device.type == "cuda":
             x = x.contiguous(memory_format=torch.channels_last)
             y = y.contiguous(memory_format=torch.channels_last)
         with torch.autocast(device.type, dtype=self.amp_dtype, enabled=self.use_amp):
-            out = rgb_of(self.net(x)).float()
+            out = rgb_of(self.net(x, dist)).float()
             loss, parts = self.loss_fn(out[:n], y)
             if pair:
                 t = temporal_loss(

@@ -38,7 +38,7 @@ def score_views(
         sample = pairs[i]
         x = crop_to_stride(sample["input" if what == "model" else "raw"], s)[None].to(device)
         y = crop_to_stride(sample["target"], s)[None].to(device)
-        out = rgb_of(model(x) if what == "model" else x)
+        out = rgb_of(model(x, sample["depth"]) if what == "model" else x)
         vals.append(float(fn(out.float(), y).mean()))
     model.train(was_training)
     return vals

@@ -35,6 +35,7 @@ import numpy as np
 from .atomic import atomic_write
 from .data.cameras import FOV_Y_DEG, look_at, perspective, ring_camera
 from .errors import PointliftError
+from .model_meta import filter_sigma
 from .shaders import shader_source
 from .splat.fill import edge_px, fill_radius
 from .splat.params import SplatParams, splat_size
@@ -67,6 +68,23 @@ def _fill_cases() -> list[dict]:
             | {"edge": edge, "radius": fill_radius(close, edge)}
         )
     return out
+
+
+def _filter_sigma_cases() -> list[dict]:
+    """The reconstruction filter's sigma by distance (``model_meta.filter_sigma``): a number, and knots
+    before the first, on one, between two and past the last."""
+    knots = [[1.0, 0.75], [2.0, 0.5], [4.0, 0.4]]
+    cases: list[tuple[float | list, float]] = [
+        (0.75, 3.0),
+        (knots, 0.5),
+        (knots, 1.0),
+        (knots, 1.25),
+        (knots, 2.0),
+        (knots, 3.1),
+        (knots, 9.0),
+    ]
+    cases += [([[1.5, 0.6]], 0.4), ([[1.5, 0.6]], 7.0)]
+    return [{"sigma": sigma, "dist": dist, "px": filter_sigma(sigma, dist)} for sigma, dist in cases]
 
 
 def _law_cases() -> list[dict]:
@@ -283,6 +301,7 @@ def write_vectors(out_dir: str | os.PathLike[str]) -> Path:
         "ply": ply,
         "ply_broken": broken,
         "model": _model(out),
+        "filter_sigma": _filter_sigma_cases(),  # a filter's sigma by distance (web/src/model/metadata.ts filterSigma)
         "calibrate": fit_vectors(),  # the size-law fit (web/src/calibrate/fit.ts)
         "normals": normals_vectors(),  # estimated normals (web/src/io/normals.ts)
         "spacing": spacing_vectors(),  # point spacing and density scale (web/src/splat/spacing.ts)

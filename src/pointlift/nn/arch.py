@@ -224,7 +224,8 @@ class PaperNet(nn.Module):
         self.pad = nn.ReflectionPad2d(4)
         self.out = nn.Conv2d(8, 3, 9)
 
-    def forward(self, x):
+    def forward(self, x, dist=None):
+        """``x``: RGB; ``dist`` (the person's distance) is the fast net's filter's and is not read here."""
         y1 = self.c1(x)
         y2 = self.c2(y1)
         y3 = self.c3(y2)
@@ -284,10 +285,17 @@ class Smooth(nn.Module):
 
     kernel: torch.Tensor
 
-    def __init__(self, channels: int, sigma: float):
+    def __init__(self, channels: int, sigma: float | list):
         super().__init__()
-        self.sigma, self.channels = sigma, channels
-        self.register_buffer("kernel", gaussian3(sigma), persistent=False)
+        if not model_meta.good_sigma(sigma):
+            raise ValueError(
+                f"smooth must be a sigma > 0 or [metres, sigma] knots at increasing distances, got {sigma!r}"
+            )
+        self.sigma = [[float(d), float(v)] for d, v in sigma] if isinstance(sigma, (list, tuple)) else float(sigma)
+        self.channels = channels
+        self.register_buffer(
+            "kernel", gaussian3(self.sigma if isinstance(self.sigma, float) else 1.0), persistent=False
+        )
 
     def spec(self) -> dict[str, Any]:
         """The filter as the model metadata's ``filter`` states it (model_meta.KEYS)."""
@@ -296,20 +304,34 @@ class Smooth(nn.Module):
     @classmethod
     def of_spec(cls, spec: dict[str, Any], channels: int) -> Smooth:
         """The filter a model metadata's ``filter`` names (validated by model_meta.validate_model)."""
-        return cls(channels, float(spec["sigma"]))
+        return cls(channels, spec["sigma"])
 
-    def forward(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    def kernels(self, n: int, dist: Any = None) -> torch.Tensor:
+        """One 3x3 kernel per image of a batch of ``n`` (n, 1, 3, 3): ``sigma`` at each one's person
+        distance ``dist`` (a number, or one per image) where sigma follows the distance."""
+        if isinstance(self.sigma, float):
+            return self.kernel.expand(n, 1, 3, 3)
+        if dist is None:
+            raise ValueError("a filter whose sigma follows the distance needs each view's distance (dist)")
+        d = torch.as_tensor(dist, dtype=torch.float64).reshape(-1).expand(n).tolist()
+        return torch.cat([gaussian3(model_meta.filter_sigma(self.sigma, v)) for v in d]).to(self.kernel)
+
+    def forward(self, x: torch.Tensor, y: torch.Tensor, dist: Any = None) -> torch.Tensor:
         """``y`` (the net's image) filtered over the pixels where the splat code of ``x`` (the splat
-        image it came from, ``data_channels`` of them: the code is channel 3) shows a splat."""
+        image it came from, ``data_channels`` of them: the code is channel 3) shows a splat; ``dist``:
+        the person's distance (model_meta.filter_sigma), where the sigma follows it."""
         if x.shape[1] < 4:
             raise ValueError("the reconstruction filter reads the splat code: the input needs it as channel 3")
+        n, ch, h, w = y.shape
+        k = self.kernels(n, dist)
         c = (x[:, 3:4] > 0).to(y.dtype)
         pad = (1, 1, 1, 1)
-        weight = F.conv2d(F.pad(c, pad, mode="replicate"), self.kernel)
-        kernel = self.kernel.expand(y.shape[1], 1, 3, 3)
-        mean = F.conv2d(F.pad(y * c, pad, mode="replicate"), kernel, groups=y.shape[1])
+        # each image its own kernel: the batch folded into the channels of one grouped convolution
+        weight = F.conv2d(F.pad(c, pad, mode="replicate").reshape(1, n, h + 2, w + 2), k, groups=n)
+        yc = F.pad(y * c, pad, mode="replicate").reshape(1, n * ch, h + 2, w + 2)
+        mean = F.conv2d(yc, k.repeat_interleave(ch, 0), groups=n * ch).reshape(n, ch, h, w)
         # weight >= the centre tap where c = 1; the 1e-4 only keeps 0 / 0 away where c = 0
-        return y + c * (mean / (weight + 1e-4) - y)
+        return y + c * (mean / (weight.reshape(n, 1, h, w) + 1e-4) - y)
 
 
 class FastNet(nn.Module):
@@ -329,7 +351,7 @@ class FastNet(nn.Module):
         hidden: int = 64,
         coarse: int = 0,
         in_ch: int = 3,
-        smooth: float = 0.0,
+        smooth: float | list = 0.0,
         fill: float = 0.0,
     ):
         super().__init__()
@@ -360,7 +382,9 @@ class FastNet(nn.Module):
         self.cells = nn.Conv2d(in_ch, hidden, 4, stride=4, bias=False)
         self.out = nn.Conv2d(hidden, in_ch * 16, 1)
         self.shuffle4 = DepthToSpace(4)
-        if smooth > 0:
+        if (
+            isinstance(smooth, (list, tuple)) or smooth > 0
+        ):  # a sigma, or [metres, sigma] knots (model_meta.filter_sigma)
             self.smooth = Smooth(in_ch, smooth)
         icnr_(self.up2.weight, 2)
         nn.init.zeros_(self.out.weight)  # zero start: output == input
@@ -379,9 +403,10 @@ class FastNet(nn.Module):
         h = F.relu(self.shuffle2(self.up2(h)))
         return F.relu(self.mix(h) + self.cells(x))
 
-    def forward(self, x):
+    def forward(self, x, dist=None):
         """``x``: the network's ``in_ch`` channels, and with the filter the splat code as channel 3
-        (``data_channels``: RGB + code for an RGB net); an exported graph takes ``in_ch``."""
+        (``data_channels``: RGB + code for an RGB net); an exported graph takes ``in_ch``. ``dist``: each
+        image's person distance in metres, for a filter whose sigma follows it (``Smooth.kernels``)."""
         data = x
         if x.shape[1] != self.in_ch:  # the code the filter reads, beside an RGB net's input
             x = x[:, : self.in_ch]
@@ -392,7 +417,7 @@ class FastNet(nn.Module):
             return y  # the filter and the clip are the consumer's (the metadata's "filter": apply_filter)
         # the filter before the clip: the net can outweigh it where a loss asks for a sharp edge (past [0, 1]
         # beside a white background, say), so it costs sharpness only where steadiness is worth more
-        return clamp01(self.smooth(data, y))
+        return clamp01(self.smooth(data, y, dist))
 
     def adopt(self, state: dict[str, torch.Tensor]) -> tuple[dict[str, torch.Tensor], int]:
         """``state`` of a fast net with fewer input channels or another MLP width, fitted to
@@ -518,15 +543,15 @@ def filter_spec(model: nn.Module) -> dict[str, Any] | None:
     return smooth.spec() if isinstance(smooth, Smooth) else None
 
 
-def apply_filter(spec: dict[str, Any] | None, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+def apply_filter(spec: dict[str, Any] | None, x: torch.Tensor, y: torch.Tensor, dist: Any = None) -> torch.Tensor:
     """What a consumer does with an exported graph's output ``y`` for the splat image ``x`` it was
     fed from (``data_channels`` of them: the splat code as channel 3 where the filter reads it): the
-    reconstruction filter the metadata's ``filter`` names, then the clip to [0, 1] (the viewer's
-    composite pass does the same in GLSL: web/src/nn/pipeline.ts). Without a filter the graph has
-    clipped already and ``y`` is returned as it is."""
+    reconstruction filter the metadata's ``filter`` names, at the person's distance ``dist`` where its
+    sigma follows it, then the clip to [0, 1] (the viewer's composite pass does the same in GLSL:
+    web/src/nn/pipeline.ts). Without a filter the graph has clipped already and ``y`` is returned as it is."""
     if not spec:
         return y
-    return torch.clamp(Smooth.of_spec(spec, y.shape[1])(x, y), 0.0, 1.0)
+    return torch.clamp(Smooth.of_spec(spec, y.shape[1])(x, y, dist), 0.0, 1.0)
 
 
 def data_channels(model: nn.Module) -> int:

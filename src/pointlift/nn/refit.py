@@ -34,8 +34,9 @@ def refit_output(reference: FastNet, model: FastNet, inputs: Iterable[torch.Tens
     try:
         with torch.no_grad():
             for x in inputs:
-                reference(x[:, : max(c_ref, data_channels(reference))])  # the code too if its filter reads it
-                model(x)
+                # the code too if its filter reads it; the filter comes after .out, so any distance does
+                reference(x[:, : max(c_ref, data_channels(reference))], 1.0)
+                model(x, 1.0)
                 h = seen["h"].permute(0, 2, 3, 1).reshape(-1, n_in).double()
                 a = torch.cat([h, torch.ones(len(h), 1, dtype=h.dtype)], 1)
                 d = seen["delta"].permute(0, 2, 3, 1).reshape(len(h), 16, c_ref).double()  # DCR: (cell pixel, channel)

@@ -61,11 +61,36 @@ export interface ModelMetadata {
  * A model's reconstruction filter (metadata `filter`, model_meta.KEYS; nn.arch.Smooth): a 3×3
  * Gaussian of `sigma` px over the pixels where the splat code (the splat image's alpha) is above 0,
  * then the clip. The graph's output is neither filtered nor clipped; the composite pass applies
- * both (pipeline.ts), reading the code from the splat image the crop came from.
+ * both (pipeline.ts), reading the code from the splat image the crop came from. `sigma` is a number,
+ * or `[metres, px]` knots: the sigma by the person's distance (filterSigma).
  */
 export interface OutputFilter {
-  sigma: number;
+  sigma: number | [number, number][];
   coverage: 'splat code';
+}
+
+/**
+ * The filter's sigma in px for a person `dist` metres from the eye (model_meta.filter_sigma, tested against
+ * it): a number is the same everywhere; knots are linear between them and held beyond the first and the last.
+ */
+export function filterSigma(sigma: OutputFilter['sigma'], dist: number): number {
+  if (typeof sigma === 'number') return sigma;
+  if (!(dist > sigma[0][0])) return sigma[0][1]; // near, and no person at all (NaN)
+  for (let i = 1; i < sigma.length; i++) {
+    const [d0, s0] = sigma[i - 1],
+      [d1, s1] = sigma[i];
+    if (dist <= d1) return s0 + ((s1 - s0) * (dist - d0)) / (d1 - d0);
+  }
+  return sigma[sigma.length - 1][1];
+}
+
+/** model_meta.good_sigma: a positive number, or knots [metres, px] of positive numbers at increasing distances. */
+function goodSigma(sigma: unknown): sigma is OutputFilter['sigma'] {
+  const positive = (v: unknown) => typeof v === 'number' && v > 0 && v < 1e6;
+  if (positive(sigma)) return true;
+  if (!Array.isArray(sigma) || sigma.length === 0) return false;
+  if (!sigma.every((k) => Array.isArray(k) && k.length === 2 && positive(k[0]) && positive(k[1]))) return false;
+  return sigma.every((k, i) => i === 0 || sigma[i - 1][0] < k[0]);
 }
 
 /**
@@ -135,17 +160,12 @@ export function outputFilterOf(meta: { filter?: unknown }): OutputFilter | null 
   const spec = f as Record<string, unknown>;
   const sigma = spec?.sigma;
   const ok =
-    typeof f === 'object' &&
-    Object.keys(spec).length === 2 &&
-    spec.coverage === 'splat code' &&
-    typeof sigma === 'number' &&
-    sigma > 0 &&
-    sigma < 1e6;
+    typeof f === 'object' && Object.keys(spec).length === 2 && spec.coverage === 'splat code' && goodSigma(sigma);
   if (!ok)
     throw new OnnxError(
-      `model metadata pointlift.filter is ${JSON.stringify(f)}: it needs a positive sigma and coverage 'splat code'`,
+      `model metadata pointlift.filter is ${JSON.stringify(f)}: it needs a positive sigma (or [metres, sigma] knots at increasing distances) and coverage 'splat code'`,
     );
-  return { sigma: sigma as number, coverage: 'splat code' };
+  return { sigma: sigma as OutputFilter['sigma'], coverage: 'splat code' };
 }
 
 /**

@@ -17,6 +17,7 @@ import {
   type HoleFill,
   type InputChannels,
   type OutputFilter,
+  filterSigma,
   holeFillOf,
   inputChannelsOf,
   outputFilterOf,
@@ -96,6 +97,8 @@ export class NnEnhancer implements Enhancer {
   lastCrop: { c: number; h: number; w: number; rect: Rect; data: Float32Array } | null = null;
   /** with a hole fill: the closing radius (px) of each view's crops in the last frame, 0 where none was filled */
   readonly fillRadii: number[] = [];
+  /** with a reconstruction filter: the sigma (px) each view's composite used in the last frame (filterSigma) */
+  readonly filterSigmas: number[] = [];
   private passes: CropPasses;
   private fillPasses: FillPasses | null;
   private timer: GpuTimer;
@@ -190,7 +193,8 @@ export class NnEnhancer implements Enhancer {
     const bg = frame.params.background;
     let shown = false;
     this.cropsLastFrame = 0;
-    const people = this.crop === 'people' || this.fill ? (this.opts.people?.() ?? []) : [];
+    const byDistance = this.fill !== null || typeof this.passes.filter?.sigma === 'object';
+    const people = this.crop === 'people' || byDistance ? (this.opts.people?.() ?? []) : [];
     try {
       this.timer.collect(this.msPerEye);
       this.passes.copy(src, outFbo, full);
@@ -203,19 +207,22 @@ export class NnEnhancer implements Enhancer {
           boxes: this.crop === 'people' ? this.peopleBoxes(cam, vp, people) : undefined,
         });
         this.cropsLastFrame += rects.length;
-        const radius = this.fillRadiusOf(cam, vp, people, frame.params);
+        const near = nearestPerson(cam, people);
+        const radius = this.fillRadiusOf(cam, vp, near, frame.params);
         this.fillRadii[eye] = radius;
+        const sigma = this.passes.filter ? filterSigma(this.passes.filter.sigma, near.dist) : 0;
+        this.filterSigmas[eye] = sigma;
         const t = this.timer.begin(eye);
         rects.forEach((rect, k) => {
           if (this.ort) {
-            if (this.runAsync(`${eye}:${k}`, src, rect, vp, bg, outFbo, radius)) shown = true;
+            if (this.runAsync(`${eye}:${k}`, src, rect, vp, bg, outFbo, radius, sigma)) shown = true;
             return;
           }
           const input = this.cropTensor(src, rect, vp, bg, radius);
           this.keepCrop(input, rect);
           const out = this.glEngine.run(input);
           const code = this.codeOf(src, rect, vp);
-          this.passes.compositeInto(outFbo, out, rect, vp, code ?? undefined);
+          this.passes.compositeInto(outFbo, out, rect, vp, code ?? undefined, sigma);
           this.glEngine.pool.release(input);
           if (code) this.glEngine.pool.release(code);
           shown = true;
@@ -245,6 +252,7 @@ export class NnEnhancer implements Enhancer {
     bg: [number, number, number],
     outFbo: WebGLFramebuffer | null,
     radius: number,
+    sigma: number,
   ): boolean {
     const e = this.glEngine;
     let slot = this.slots.get(key);
@@ -292,7 +300,7 @@ export class NnEnhancer implements Enhancer {
       slot.pendingCode = null;
     }
     if (!slot.result) return false;
-    this.passes.compositeInto(outFbo, slot.result, slot.rect, vp, slot.resultCode ?? undefined);
+    this.passes.compositeInto(outFbo, slot.result, slot.rect, vp, slot.resultCode ?? undefined, sigma);
     return true;
   }
 
@@ -317,33 +325,18 @@ export class NnEnhancer implements Enhancer {
 
   /**
    * The hole fill's radius for a view (splat.fill.fill_radius): `close` x the splat's edge in pixels at the
-   * nearest person's distance (eye to the middle of their box, as center_of), drawn at their density scale;
-   * 0 without a fill or without people (no coverage: nothing to close).
+   * nearest person's distance, drawn at their density scale; 0 without a fill or without people (no coverage:
+   * nothing to close).
    */
   private fillRadiusOf(
     cam: EnhanceFrame['views'][number]['camera'],
     vp: Rect,
-    people: { min: number[]; max: number[]; density?: number }[],
+    near: { dist: number; density: number },
     params: SplatParams,
   ): number {
-    if (!this.fill) return 0;
-    const e = cam.matrixWorld.elements;
-    let dist = Infinity,
-      density = 1;
-    for (const b of people) {
-      const d = Math.hypot(
-        (b.min[0] + b.max[0]) / 2 - e[12],
-        (b.min[1] + b.max[1]) / 2 - e[13],
-        (b.min[2] + b.max[2]) / 2 - e[14],
-      );
-      if (d < dist) {
-        dist = d;
-        density = b.density ?? 1;
-      }
-    }
-    if (!(dist > 0 && dist < Infinity)) return 0;
+    if (!this.fill || !(near.dist > 0 && near.dist < Infinity)) return 0;
     const focal = (cam.projectionMatrix.elements[5] * vp.h) / 2;
-    return fillRadius(this.fill.close, edgePx(params, dist, density, focal));
+    return fillRadius(this.fill.close, edgePx(params, near.dist, near.density, focal));
   }
 
   /** With a reconstruction filter: the splat code of this crop (a 1-channel tensor to release), else null. */
@@ -456,4 +449,29 @@ class GpuTimer {
 
 function smooth(out: number[], eye: number, ms: number): void {
   out[eye] = out[eye] === undefined ? ms : out[eye] * 0.8 + ms * 0.2;
+}
+
+/**
+ * The person nearest the eye of `cam`: the distance from it to the middle of their box (as center_of) and their
+ * density scale, what the hole fill's radius and a filter's sigma by distance read; Infinity without people.
+ */
+export function nearestPerson(
+  cam: { matrixWorld: { elements: ArrayLike<number> } },
+  people: { min: number[]; max: number[]; density?: number }[],
+): { dist: number; density: number } {
+  const e = cam.matrixWorld.elements;
+  let dist = Infinity,
+    density = 1;
+  for (const b of people) {
+    const d = Math.hypot(
+      (b.min[0] + b.max[0]) / 2 - e[12],
+      (b.min[1] + b.max[1]) / 2 - e[13],
+      (b.min[2] + b.max[2]) / 2 - e[14],
+    );
+    if (d < dist) {
+      dist = d;
+      density = b.density ?? 1;
+    }
+  }
+  return { dist, density };
 }

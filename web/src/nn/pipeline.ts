@@ -358,9 +358,10 @@ export class CropPasses {
 
   /**
    * The network output `net` (3+ channels: the image is the first three, of the first group) into `fbo`
-   * over `rect` ∩ `view`; with a filter, `code` is the splat code of the crop `net` was computed from (codeInto).
+   * over `rect` ∩ `view`; with a filter, `code` is the splat code of the crop `net` was computed from (codeInto)
+   * and `sigma` the filter's px at the person's distance (model/metadata.ts filterSigma).
    */
-  compositeInto(fbo: WebGLFramebuffer | null, net: GlTensor, rect: Rect, view: Rect, code?: GlTensor): void {
+  compositeInto(fbo: WebGLFramebuffer | null, net: GlTensor, rect: Rect, view: Rect, code?: GlTensor, sigma = 0): void {
     const clip = intersect(rect, view);
     if (!clip) return;
     const gl = this.gl,
@@ -370,11 +371,12 @@ export class CropPasses {
     gl.uniform1i(p.loc.u_net, 0);
     gl.uniform4i(p.loc.u_rect, rect.x, rect.y, rect.w, rect.h);
     if (this.filter) {
-      if (!code) throw new Error("a model with a reconstruction filter composites with its crop's splat code");
+      if (!code || !(sigma > 0))
+        throw new Error("a model with a reconstruction filter composites with its crop's splat code and a sigma");
       gl.activeTexture(gl.TEXTURE1);
       gl.bindTexture(gl.TEXTURE_2D, code.tex);
       gl.uniform1i(p.loc.u_code, 1);
-      gl.uniform3f(p.loc.u_taps, ...gaussianTaps(this.filter.sigma));
+      gl.uniform3f(p.loc.u_taps, ...gaussianTaps(sigma));
       gl.activeTexture(gl.TEXTURE0);
     }
     this.end();

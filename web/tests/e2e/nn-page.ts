@@ -10,6 +10,7 @@
 import {
   type OutputFilter,
   dataChannelsOf,
+  filterSigma,
   inputChannelsOf,
   outputFilterOf,
   readMetadata,
@@ -46,16 +47,20 @@ function context(): WebGL2RenderingContext {
   return gl;
 }
 
+/** The person distance (m) a filter's sigma is read at: where tests/fixtures/web_nn.py scores its reference. */
+const REFERENCE_DIST = 1.5;
+
 /**
  * What the viewer shows of the network output `y` (a texture of an engine's pool) for a crop whose
  * splat code is `code` (1 channel) when the model has a reconstruction filter: the composite pass into
- * a 3-channel tensor, read back in image row order (the composite writes GL rows, bottom-up).
+ * a 3-channel tensor, read back in image row order (the composite writes GL rows, bottom-up), for a person
+ * REFERENCE_DIST away (tests/fixtures/web_nn.py scores the reference there).
  */
 function composited(e: GlEngine, passes: CropPasses, code: GlTensor, y: GlTensor): Float32Array {
   const { h, w } = code;
   const out = e.pool.acquire(3, h, w, e.maxSize);
   const rect = { x: 0, y: 0, w, h };
-  passes.compositeInto(out.fbo, y, rect, rect, code);
+  passes.compositeInto(out.fbo, y, rect, rect, code, filterSigma(passes.filter!.sigma, REFERENCE_DIST));
   const flipped = e.read(out); // readPixels waits for the GPU
   e.pool.release(out);
   const img = new Float32Array(flipped.length);

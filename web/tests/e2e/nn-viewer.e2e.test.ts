@@ -7,6 +7,8 @@
  * cannot run gives a message while the viewer keeps rendering splats (a corrupt file
  * never reaches it: `pointlift view` refuses it).
  */
+import { execFileSync } from 'node:child_process';
+import { join } from 'node:path';
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { writePly } from '../../src/io/ply';
 import { mannequin } from '../../src/scene/mannequin';
@@ -19,7 +21,9 @@ import {
   foreground,
   nextCrop,
   openViewer,
+  PYTHON,
   startServer,
+  tmpDir,
   writeTmp,
 } from './harness';
 import { FIXTURES, fixtures } from './nn-helpers';
@@ -324,6 +328,66 @@ describe('a model with a reconstruction filter', () => {
     // one composite for both: the ort result is filtered with the coverage of the crop it was run on
     const d = changed(shown.gl, shown['ort-wasm'], 1);
     expect(d.inside + d.outside).toBe(0);
+  });
+});
+
+// a filter whose sigma follows the person's distance (metadata `filter` sigma as [metres, px] knots)
+describe('a model whose filter sigma follows the distance', () => {
+  it("composites with the sigma at the nearest person's distance (model_meta.filter_sigma), with either engine", async () => {
+    const knots = [
+      [1, 1.2],
+      [4, 0.3],
+    ];
+    const file = join(tmpDir(), 'fast_smooth_knots.onnx');
+    const code = `
+import json, sys, onnx
+m = onnx.load(sys.argv[1])
+for p in m.metadata_props:
+    if p.key == "pointlift.filter":
+        p.value = json.dumps({"sigma": json.loads(sys.argv[3]), "coverage": "splat code"})
+onnx.save(m, sys.argv[2])`;
+    execFileSync(PYTHON, ['-c', code, model('fast_smooth.onnx'), file, JSON.stringify(knots)], { stdio: 'inherit' });
+    const shown: Record<string, Pixels> = {};
+    for (const [name, engine, path] of [
+      ['gl', 'gl', file],
+      ['ort-wasm', 'ort-wasm', file],
+      ['sigma 1', 'gl', model('fast_smooth.onnx')],
+    ] as const) {
+      const v = await openViewer({ assets: [ply], model: path, query: { size: '128x128', shadows: '0', engine } });
+      try {
+        await v.page.evaluate((c) => window.pointlift.setCamera(c), CAMERA);
+        shown[name] = await enhancedPixels(v, 30_000);
+        const got = await v.page.evaluate(() => {
+          const e = window.pointlift.viewer.getEnhancer() as unknown as { filterSigmas: number[] };
+          const b = window.pointlift.state().people[0].bounds;
+          return { sigma: e.filterSigmas[0], bounds: b, eye: window.pointlift.viewer.camera.position.toArray() };
+        });
+        const want = Number(
+          execFileSync(
+            PYTHON,
+            [
+              '-c',
+              `import json, sys, numpy as np
+from pointlift.model_meta import filter_sigma
+i = json.loads(sys.argv[1])
+c = (np.asarray(i["bounds"]["min"]) + np.asarray(i["bounds"]["max"])) / 2
+print(repr(filter_sigma(json.loads(sys.argv[2]), float(np.linalg.norm(c - np.asarray(i["eye"]))))))`,
+              JSON.stringify(got),
+              JSON.stringify(path === file ? knots : 1),
+            ],
+            { encoding: 'utf8' },
+          ),
+        );
+        console.log(`filter sigma in the viewer (${name}): ${got.sigma} px (Python ${want})`);
+        expect(got.sigma, name).toBeCloseTo(want, 6);
+        if (path === file) expect(want > 0.3 && want < 1.2, name).toBe(true); // between the knots: the distance counts
+        expect(v.errors, name).toEqual([]);
+      } finally {
+        await v.close();
+      }
+    }
+    expect(changed(shown.gl, shown['ort-wasm'], 1).inside).toBe(0); // the async result composited alike
+    expect(changed(shown.gl, shown['sigma 1'], 1).inside).toBeGreaterThan(50); // another sigma, another picture
   });
 });
 

@@ -4,7 +4,9 @@ import {
   INT_KEYS,
   LAYOUTS,
   OnnxError,
+  type OutputFilter,
   dataChannelsOf,
+  filterSigma,
   holeFillOf,
   inputChannelsOf,
   outputFilterOf,
@@ -106,6 +108,44 @@ describe('model metadata', () => {
     ]) {
       expect(() => outputFilterOf({ filter: bad }), JSON.stringify(bad)).toThrow(/pointlift\.filter .*positive sigma/);
     }
+  });
+
+  it('reads a filter whose sigma follows the distance, refuses bad knots, and reads sigma as Python does', () => {
+    const knots: [number, number][] = [
+      [1, 0.75],
+      [2, 0.5],
+    ];
+    expect(outputFilterOf({ filter: { sigma: knots, coverage: 'splat code' } })).toEqual({
+      sigma: knots,
+      coverage: 'splat code',
+    });
+    for (const bad of [
+      [],
+      [
+        [2, 0.5],
+        [1, 0.75],
+      ],
+      [
+        [1, 0.75],
+        [1, 0.5],
+      ],
+      [[1, 0]],
+      [[1]],
+      [[1, '0.5']],
+      [1, 0.5],
+    ]) {
+      expect(() => outputFilterOf({ filter: { sigma: bad, coverage: 'splat code' } }), JSON.stringify(bad)).toThrow(
+        /pointlift\.filter .*knots/,
+      );
+    }
+    const cases: { sigma: OutputFilter['sigma']; dist: number; px: number }[] = V.filter_sigma;
+    const seen = new Set<number>();
+    for (const c of cases) {
+      expect(filterSigma(c.sigma, c.dist), JSON.stringify(c)).toBeCloseTo(c.px, 12);
+      seen.add(c.px);
+    }
+    expect(seen.size).toBeGreaterThan(4); // held, on a knot, between knots: the cases reach several sigmas
+    expect(filterSigma(knots, Number.NaN)).toBe(0.75); // no person: the nearest knot's
   });
 
   it('reads the hole fill (JSON), none when absent, and refuses one it cannot apply', () => {
