@@ -37,7 +37,10 @@ are multiples of ``STRIDES[arch]``:
   a fixed 3x3 Gaussian before the clip over the pixels the splats cover (``Smooth``: a
   normalised convolution, so no white background bleeds into the outline). The splat image's
   texture edges jump from pixel to pixel as a person moves; the filter steadies them
-  (``bench/smooth.py``). Not trained and not loaded from a file: the design's sigma is the
+  (``bench/smooth.py``). ``smooth=[[metres, px], ...]`` gives the sigma by the person's distance
+  (model_meta.filter_sigma; the net then takes each image's distance, ``forward(x, dist)``): a near
+  person's splat edges jump further from frame to frame, a far one's texture is finer in pixels.
+  Not trained and not loaded from a file: the design's sigma is the
   filter. It is not part of the exported graph: the graph ends before the filter and the clip,
   the model metadata's ``filter`` (``Smooth.spec``) names it, and every consumer applies it
   (``apply_filter``; in the viewer one fused pass in the composite, where it costs next to
