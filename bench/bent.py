@@ -88,7 +88,9 @@ def run() -> dict:
                 person = crop_to_stride(sample["mask"], s)[None] > 0.5
                 rgb, covered = x[:, :3], x[:, 3:4] > 0
                 images[f"{kind} input"] = rgb
-                images[f"model on the {kind} input"] = rgb_of(run_onnx(sess, x[:, : data_channels(meta)], meta))
+                images[f"model on the {kind} input"] = rgb_of(
+                    run_onnx(sess, x[:, : data_channels(meta)], meta, view.depth)
+                )
                 if not bend:
                     images["flat input, spill removed (oracle)"] = torch.where(person, rgb, torch.ones_like(rgb))
                 cover.setdefault((view.points, kind), []).append(

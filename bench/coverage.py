@@ -191,7 +191,7 @@ def run() -> dict:
             sample = views[i]
             x, y, k = (crop_to_stride(sample[n], net.stride)[None] for n in ("input", "target", "mask"))
             person, covered = k > 0.5, x[:, 3:4] > 0
-            out = net(x)
+            out = net(x, view.depth)
             white = torch.ones_like(out)
             spill = covered & ~person
             images = {"raw input": x[:, :3], "shipped model": out,

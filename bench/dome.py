@@ -59,7 +59,7 @@ def scores() -> tuple[list[dict], int]:
             pairs = PairDataset(views(work, f"dome{dome}", _splat(dome), 1), None, channels=chans)
             for view, x, y, _ in level_views(pairs, LEVELS, s):
                 rgb = x[:, :3]
-                out = rgb_of(run_onnx(sess, x[:, : data_channels(meta)], meta))
+                out = rgb_of(run_onnx(sess, x[:, : data_channels(meta)], meta, view.depth))
                 got.setdefault((view.points, dome), []).append(
                     [float(f(img, y)[0]) for img in (rgb, out) for f in (M.l1, M.one_minus_ssim, stlpips)]
                 )

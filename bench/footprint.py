@@ -55,7 +55,7 @@ def run() -> dict:
             images = {}
             for rule, x in zip(RULES, (xp, xf)):
                 images[(rule, "input")] = rgb_of(x)
-                images[(rule, "model")] = rgb_of(run_onnx(sess, x[:, : data_channels(meta)], meta))
+                images[(rule, "model")] = rgb_of(run_onnx(sess, x[:, : data_channels(meta)], meta, view.depth))
             for (rule, image), img in images.items():
                 score = (float(stlpips(img, y)[0]), float(M.one_minus_ssim(img, y)[0]), float(M.l1(img, y).mean()))
                 scores.setdefault((view.points, rule, image), []).append(score)

@@ -124,7 +124,7 @@ def run() -> dict:
             edge = view.intrinsics[0][0] * math.sqrt(areas[view.subject] / view.points) / view.depth
             images = {
                 "input": rgb_of(x),
-                "model": rgb_of(run_onnx(sess, x[:, : data_channels(meta)], meta)),
+                "model": rgb_of(run_onnx(sess, x[:, : data_channels(meta)], meta, view.depth)),
                 "footprint average": footprint(y, person, edge, "bilinear"),
                 "footprint average, blocky": footprint(y, person, edge, "nearest"),
                 "footprint average at half the spacing": footprint(y, person, edge / 2, "bilinear"),

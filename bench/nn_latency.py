@@ -70,7 +70,7 @@ class SpaceToDepthGraph(torch.nn.Module):
         if hasattr(net, "smooth"):
             self.smooth = net.smooth
 
-    def forward(self, x):
+    def forward(self, x, dist=None):
         n, data = self.net, x
         x = x[:, : self.in_ch]
         old = earlier_state(dict(n.named_parameters()))  # the same weights in the earlier layout (differentiable)
@@ -81,7 +81,7 @@ class SpaceToDepthGraph(torch.nn.Module):
         y = self.up4(x4 + n.out(F.relu(F.conv2d(torch.cat([h, x4], dim=1), old["mix.weight"], n.mix.bias))))
         if not hasattr(self, "smooth"):
             return clamp01(y)
-        return y if torch.onnx.is_in_onnx_export() else clamp01(self.smooth(data, y))
+        return y if torch.onnx.is_in_onnx_export() else clamp01(self.smooth(data, y, dist))
 
 
 def _time_alone(path: Path, x: np.ndarray, reps: int) -> list[float]:

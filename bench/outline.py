@@ -49,7 +49,7 @@ def outline_error(model: Path, density: Path, views: int | None) -> dict[str, fl
     for i in (i for u in choose_units(pairs.views, views) for i in u):
         s = pairs[i]
         x, y, m = s["input"][None], s["target"][None], s["mask"][None]
-        out = run_onnx(sess, x, meta)[:, :3]
+        out = run_onnx(sess, x, meta, s["depth"])[:, :3]
         acc = sums.setdefault(pairs.views[i].points, [0.0, 0.0])
         acc[0] += float(outline_loss(out, y, x, m, background))
         acc[1] += float(outline_loss(x[:, :3], y, x, m, background))

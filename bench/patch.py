@@ -65,7 +65,7 @@ def scores() -> tuple[list[dict], int]:
         for kind, pairs in sets.items():
             for view, x, y, person in level_views(pairs, LEVELS, s):
                 rgb, covered = x[:, :3], x[:, 3:4] > 0
-                out = rgb_of(run_onnx(sess, x[:, : data_channels(meta)], meta))
+                out = rgb_of(run_onnx(sess, x[:, : data_channels(meta)], meta, view.depth))
                 got.setdefault((view.points, kind), []).append([
                     float(stlpips(rgb, y)[0]), float(M.one_minus_ssim(rgb, y)[0]),
                     float(stlpips(out, y)[0]), float(M.one_minus_ssim(out, y)[0]),

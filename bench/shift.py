@@ -50,8 +50,8 @@ def grid_dependence(model: Path, folder: Path, views: int = 8) -> dict[str, floa
     bg = np.asarray(SplatParams.from_dict(Manifest.load(folder).splat).background, np.float32)[:, None, None]
     sess = ort.InferenceSession(str(model), providers=["CPUExecutionProvider"])
 
-    def f(x: np.ndarray) -> np.ndarray:
-        return run_onnx(sess, torch.from_numpy(x[None]), meta)[0, :3].numpy()
+    def f(x: np.ndarray, dist: float) -> np.ndarray:
+        return run_onnx(sess, torch.from_numpy(x[None]), meta, dist)[0, :3].numpy()
 
     def moved(img: np.ndarray, k: int, fill: np.ndarray | float) -> np.ndarray:
         out = np.empty_like(img)
@@ -65,12 +65,12 @@ def grid_dependence(model: Path, folder: Path, views: int = 8) -> dict[str, floa
         s = pairs[int(i)]
         x, m = s["input"].numpy(), s["mask"].numpy()[0] > 0.5
         fill = np.concatenate([bg, np.zeros((len(x) - 3, 1, 1), np.float32)])  # the background; no splat code
-        fx = f(x)
+        fx = f(x, s["depth"])
         edit.append(float(np.abs(fx - x[:3])[:, m].mean()))
         for k in MOVES:
             mk = moved(m[None].astype(np.float32), k, 0.0)[0] > 0.5
             mk[:, : k + 8] = False  # the column shifted in is background, not the person
-            grid.append(float(np.abs(f(moved(x, k, fill)) - moved(fx, k, bg))[:, mk].mean()))
+            grid.append(float(np.abs(f(moved(x, k, fill), s["depth"]) - moved(fx, k, bg))[:, mk].mean()))
     return {"grid dependence": round(float(np.mean(grid)), 5), "edit": round(float(np.mean(edit)), 5)}
 
 

@@ -133,7 +133,7 @@ def run() -> dict:
         for view, x, y, person in level_views(pairs, LEVELS, s):
             rgb, covered = x[:, :3], x[:, 3:4] > 0
             white = torch.ones_like(rgb)
-            out = rgb_of(run_onnx(sess, x[:, : data_channels(meta)], meta))
+            out = rgb_of(run_onnx(sess, x[:, : data_channels(meta)], meta, view.depth))
             px = splat_px(pairs.manifest, view)
             near_bg = grow(~covered, max(1, round(ERODE * px)))
             filled = pull_push(rgb, covered)

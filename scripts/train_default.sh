@@ -79,10 +79,15 @@ RECOLOUR=${RECOLOUR:-0.5}
 # scored them better at 0.75 px than at 1 px on 14 of 16 figures; 200 steps more at 0.75 px lost on the validation people
 # (0.859 against 0.839 at step 0), so the shipped weights are step 0: ST-LPIPS 0.855/0.762/0.593/0.393, 1-SSIM
 # 0.956/0.941/0.870/0.797, orbit 0.885/0.860, walk 0.923/0.849, stereo 0.935/0.957/0.944/0.872
-# '{"hidden":57,"smooth":0.75,"fill":0.2}' (the shipped model's design): one MLP unit fewer, so that the net and its
+# '{"hidden":57,"smooth":0.75,"fill":0.2}': one MLP unit fewer, so that the net and its
 # filter are 0.798 GMAC at 720², within the fast net's 0.8 (58 units made 0.801); --init keeps the 57 units with the
 # largest output weights (FastNet.adopt). Validation scored that start as the 58 units (0.839), and 200 steps more
 # lost again (0.864), so the shipped weights are step 0
+# '{"hidden":57,"smooth":[[1,0.75],[2,0.5]],"fill":0.2}' (the shipped model's design): the filter's sigma by the person's
+# distance (model_meta.filter_sigma): 1 m needs 0.75 px for flicker, from 2 m on 0.5 px scores better (bench/smooth per
+# depth). Validation people ST-LPIPS 0.912/0.817/0.804/0.675 -> 0.898/0.795/0.758/0.623, the test people
+# 0.855/0.763/0.593/0.393 -> 0.850/0.751/0.565/0.372, the walking person at 2 m 1.62 -> 1.06; orbit flicker at 2 m
+# 0.860 -> 0.892, walk 0.849 -> 0.871. 200 steps more lost on validation (0.826 against 0.795), so step 0 ships
 ARCH_KWARGS=${ARCH_KWARGS:-}
 # the splat pass's parameters over the SplatParams defaults (a JSON file or a model), empty for the
 # defaults; the model's metadata carries them to the viewer

@@ -255,8 +255,9 @@ def test_init_starts_from_an_onnx_model_or_a_checkpoint(data, tmp_path, capsys):
     x = torch.rand(1, 3, 64, 64)
     x = torch.cat([x, (torch.rand(1, 1, 64, 64) > 0.3) * 0.8], 1)[:, : data_channels(net)]  # + a code if it reads one
     sess = ort.InferenceSession(str(shipped), providers=["CPUExecutionProvider"])
-    want = run_onnx(sess, x, read_metadata(shipped))  # the graph, then any filter its metadata names
-    np.testing.assert_allclose(net(x).detach().numpy(), want.numpy(), atol=1e-5)
+    for dist in (1.0, 1.7, 4.0):  # a person this far away, for a filter whose sigma follows the distance
+        want = run_onnx(sess, x, read_metadata(shipped), dist)  # the graph, then any filter its metadata names
+        np.testing.assert_allclose(net(x, dist).detach().numpy(), want.numpy(), atol=1e-5)
 
     train(_cfg(data, tmp_path / "a", steps=1, lr=1e-12, init=str(shipped)))
     info = json.loads((tmp_path / "a/run.json").read_text())
