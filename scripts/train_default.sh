@@ -215,7 +215,7 @@ T3=$(date +%s)
 GEN="$GEN" SPLIT="$SPLIT" GEN_EVAL="$(printf '%s\n' "${GEN_EVAL[@]}")" TRAIN="$TRAIN" EVAL="$(printf '%s\n' "${EVALS[@]}")" EXPORT="$EXPORT" INIT="$INIT" RUN="$RUN" OUT="$OUT" DATA="$DATA" HW="$HW" \
 HUMANS="$HUMANS" WORK="$WORK" VARY="$VARY" COLORS="$COLORS" WALKERS="$WALKERS" WALK_DT="$WALK_DT" \
 T_GEN=$((T1 - T0)) T_TRAIN=$((T2 - T1)) T_EVAL=$((T3 - T2)) $PY - <<'EOF'
-import json, os
+import json, os, re
 from pathlib import Path
 from pointlift.atomic import atomic_write
 from pointlift.data.manifest import Manifest
@@ -240,6 +240,11 @@ ev = json.loads((run / "eval.json").read_text())
 
 
 DEFAULTS = {"HUMANS": "../shared/data/humans", "WORK": ".cache/train_default", "OUT": "models/default"}
+
+
+def shell_quoted(command: str) -> str:
+    """The command as one pastes it into a shell: the design's JSON in single quotes (bash would brace-expand it)."""
+    return re.sub(r"--arch-kwargs (\S+)", r"--arch-kwargs '\1'", command)
 
 
 def portable(text: str) -> str:
@@ -381,7 +386,7 @@ From the repository root, with `HUMANS=$HUMANS` (the data root), `WORK=$WORK` an
 {e['GEN']}
 {e['SPLIT']}
 {e['GEN_EVAL']}
-{e['TRAIN']}
+{shell_quoted(e['TRAIN'])}
 {e['EXPORT']}
 {e['EVAL']}
 {e['EXPORT']}
