@@ -15,16 +15,17 @@ frame) and on a walking person seen by a still camera at 72 Hz, and stereo (eyes
 each model / raw input.
 
 A second table gives ST-LPIPS and 1-SSIM per depth: the test people at all four densities and the
-walking person's frames. No one sigma suits every depth, nor does one follow the splat's size: with
-the weights of the 58-unit default (bench/results: POINTLIFT_SMOOTH_BASE from `git show
-07e5609:models/default/model.onnx`, which the shipped 57-unit model matches within 0.001 on every
-figure of its card) the walking person at 2 m (crisp prints on 4-px splats) scores ST-LPIPS 0.95x /
-1.06x / 1.62x the input at sigma 0.35 / 0.5 / 0.75, the test people at 3 m are best at 0.5 (0.505x)
-and at 6 m, the smallest splats, at 0.75 in 1-SSIM, while flicker at 1 m needs 0.75 (walk 0.94 at
-0.5). Without the filter the same weights score ST-LPIPS 0.81 / 0.63 / 0.42 / 0.30 of the input at
-10 k - 300 k points, far below the filtered 0.86 / 0.76 / 0.59 / 0.39, but flicker 0.95 / 0.98
-(orbit) and 0.99 / 0.99 (walk) and stereo at 6 m 1.05: the filter buys the motion and stereo
-targets with perception, and even unfiltered 10 k / 30 k stay above the issue's 0.5x.
+walking person's frames. No one sigma suits every depth (bench/results: POINTLIFT_SMOOTH_BASE the
+57-unit default of 0.75 px, `git show 75d01e5:models/default/model.onnx`): flicker at 1 m needs 0.75
+(walk 0.94 at 0.5), while from 2 m on 0.5 scores better ST-LPIPS (the test people 0.608x against 0.675x
+at 2 m, 0.504x against 0.558x at 3 m; the walking person's crisp prints on 4-px splats at 2 m 1.06x
+against 1.62x) and keeps the motion and stereo targets. So the default model's sigma follows the
+distance (RULES, model_meta.filter_sigma: 0.75 px at 1 m to 0.5 px from 2 m), its row: ST-LPIPS
+0.850 / 0.751 / 0.565 / 0.372 of the input at 10 k - 300 k points against 0.855 / 0.763 / 0.593 /
+0.393 at 0.75 px, orbit flicker at 2 m 0.892, walk 0.871. Without the filter the same weights score
+ST-LPIPS 0.83 / 0.72 / 0.54 / 0.38, but flicker 0.95 / 0.98 (orbit) and 0.99 / 0.99 (walk) and stereo
+at 6 m 1.05: the filter buys the motion and stereo targets with perception, and even unfiltered 10 k /
+30 k stay above the issue's 0.5x. At 6 m every sigma leaves ST-LPIPS above the input's (1.24x - 1.31x).
 
 Evaluation sets: POINTLIFT_SMOOTH_EVAL (a folder with density/, orbit/, walk/ and stereo/, e.g.
 scripts/train_default.sh's eval folder), else small ones generated once into .cache/bench_smooth.
