@@ -189,7 +189,7 @@ def filter_sigma(sigma: float | list, dist: float | None) -> float:
     distance the hole fill's radius reads: splat.fill.edge_px). ``sigma`` is a filter's: a number, the
     same at every distance, or ``[metres, px]`` knots, linear between them and held beyond the first and
     the last (a near person's splat edges jump further from frame to frame than a far one's, and a far
-    person's texture is finer in pixels: bench/smooth.py). The viewer's twin: web/src/nn/pipeline.ts."""
+    person's texture is finer in pixels: bench/smooth.py). The viewer's twin: web/src/model/metadata.ts filterSigma."""
     if not isinstance(sigma, (list, tuple)):
         return float(sigma)
     if dist is None:

@@ -296,9 +296,8 @@ class Smooth(nn.Module):
             )
         self.sigma = [[float(d), float(v)] for d, v in sigma] if isinstance(sigma, (list, tuple)) else float(sigma)
         self.channels = channels
-        self.register_buffer(
-            "kernel", gaussian3(self.sigma if isinstance(self.sigma, float) else 1.0), persistent=False
-        )
+        if isinstance(self.sigma, float):  # one kernel for every image (by distance: made per batch, ``kernels``)
+            self.register_buffer("kernel", gaussian3(self.sigma), persistent=False)
 
     def spec(self) -> dict[str, Any]:
         """The filter as the model metadata's ``filter`` states it (model_meta.KEYS)."""
@@ -314,10 +313,8 @@ class Smooth(nn.Module):
         distance ``dist`` (a number, or one per image) where sigma follows the distance."""
         if isinstance(self.sigma, float):
             return self.kernel.expand(n, 1, 3, 3)
-        if dist is None:
-            raise ValueError("a filter whose sigma follows the distance needs each view's distance (dist)")
-        d = torch.as_tensor(dist, dtype=torch.float64).reshape(-1).expand(n).tolist()
-        return torch.cat([gaussian3(model_meta.filter_sigma(self.sigma, v)) for v in d]).to(self.kernel)
+        d = [None] * n if dist is None else torch.as_tensor(dist, dtype=torch.float64).reshape(-1).expand(n).tolist()
+        return torch.cat([gaussian3(model_meta.filter_sigma(self.sigma, v)) for v in d])
 
     def forward(self, x: torch.Tensor, y: torch.Tensor, dist: Any = None) -> torch.Tensor:
         """``y`` (the net's image) filtered over the pixels where the splat code of ``x`` (the splat
@@ -326,7 +323,7 @@ class Smooth(nn.Module):
         if x.shape[1] < 4:
             raise ValueError("the reconstruction filter reads the splat code: the input needs it as channel 3")
         n, ch, h, w = y.shape
-        k = self.kernels(n, dist)
+        k = self.kernels(n, dist).to(y)
         c = (x[:, 3:4] > 0).to(y.dtype)
         pad = (1, 1, 1, 1)
         # each image its own kernel: the batch folded into the channels of one grouped convolution
